@@ -1,0 +1,124 @@
+"""python -m data_tools.convert --format {rosbag1,paad} --out DIR INPUTS... : raw logs -> episodes.
+
+Each input (a bag, a PAAD CSV, or a folder searched for them) becomes one or more labelled MCAP
+episodes in DIR. Inputs converted before are skipped unless --overwrite; one bad input is reported
+at the end and does not stop the others (the exit status is then 1).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from data_tools.convert.common import ConvertSettings, SourceReport, finished_report, mark_finished
+from data_tools.convert.paad import PaadConverter
+from data_tools.convert.rosbag1 import BagConverter
+from data_tools.ros_types import DEFAULT_TOPICS
+from roar_lab.batch import run_batch
+from roar_lab.label.labeller import add_threshold_arguments, thresholds_from_args
+from roar_lab.label.overrides import read_overrides
+
+CONVERTERS = {"rosbag1": (BagConverter, "*.bag"), "paad": (PaadConverter, "labeled_data_*.csv")}
+
+
+def parse_topics(text: str) -> dict[str, str]:
+    topics = {}
+    for item in filter(None, text.split(",")):
+        key, _, topic = item.partition("=")
+        if key not in DEFAULT_TOPICS or not topic:
+            raise argparse.ArgumentTypeError(
+                f"--topics wants KEY=TOPIC pairs with KEY in {sorted(DEFAULT_TOPICS)}, got {item!r}")
+        topics[key] = topic
+    return topics
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(prog="python -m data_tools.convert", description=__doc__)
+    parser.add_argument("inputs", nargs="+", type=Path, help="raw logs or folders of them")
+    parser.add_argument("--format", required=True, choices=sorted(CONVERTERS))
+    parser.add_argument("--out", required=True, type=Path, help="folder for the episodes")
+    parser.add_argument("--split", default=None,
+                        help="split recorded in each episode (default: from the log's sidecar "
+                             "or the PAAD CSV's name)")
+    parser.add_argument("--overwrite", action="store_true", help="convert finished inputs again")
+    parser.add_argument("--topics", type=parse_topics, default={},
+                        help="topic map, e.g. image=/cam/compressed,scan=/scan (rosbag1)")
+    parser.add_argument("--images", type=Path, default=None,
+                        help="PAAD image folder (default: the one images* folder beside the CSV)")
+    parser.add_argument("--rate-hz", type=float, default=3.0, help="frame rate (default 3)")
+    parser.add_argument("--staleness-s", type=float, default=0.5,
+                        help="drop a frame whose inputs are older than this (default 0.5 s)")
+    parser.add_argument("--horizon", type=int, default=10, help="failure horizon T (default 10)")
+    parser.add_argument("--robot", default="terrasentia", help="robot name for the metadata")
+    parser.add_argument("--compression", default="zstd", choices=["zstd", "lz4", "none"])
+    parser.add_argument("--overrides", type=Path, default=None, help="manual occlusion overrides")
+    parser.add_argument("--workers", type=int, default=2, help="processes (default 2)")
+    add_threshold_arguments(parser)
+    return parser.parse_args(argv)
+
+
+def find_inputs(inputs: list[Path], pattern: str) -> list[Path]:
+    found: list[Path] = []
+    for path in inputs:
+        found.extend(sorted(path.rglob(pattern)) if path.is_dir() else [path])
+    return found
+
+
+class _Job:
+    """Skip finished inputs, convert the others, remember the finished ones."""
+
+    def __init__(self, converter, settings: ConvertSettings):
+        self.converter, self.settings = converter, settings
+
+    def __call__(self, source: Path) -> SourceReport:
+        if not source.exists():
+            raise FileNotFoundError(f"{source}: no such file")
+        report = finished_report(source, self.settings)
+        if report is None:
+            report = self.converter(source)
+            mark_finished(source, self.settings, report)
+        return report
+
+
+def print_summary(results: list[tuple[Path, SourceReport]], errors: list[tuple[Path, str]]) -> None:
+    reports = [report for _, report in results]
+    dropped: dict[str, int] = {}
+    for report in reports:
+        for reason, count in report.dropped_reasons.items():
+            dropped[reason] = dropped.get(reason, 0) + count
+        for warning in report.warnings:
+            print(f"warning: {warning}", file=sys.stderr)
+    print(f"inputs: {len(results) + len(errors)} (converted {sum(not r.skipped for r in reports)}, "
+          f"skipped as done {sum(r.skipped for r in reports)}, failed {len(errors)})")
+    print(f"episodes: {sum(len(r.episodes) for r in reports)}  frames: "
+          f"{sum(r.frames for r in reports)}  failures: {sum(r.failures for r in reports)}  "
+          f"dropped frames: {sum(r.dropped_frames for r in reports)} {dropped or ''}")
+    for source, error in errors:
+        print(f"FAILED {source}: {error}", file=sys.stderr)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    converter_class, pattern = CONVERTERS[args.format]
+    settings = ConvertSettings(
+        out_dir=args.out, split=args.split, overwrite=args.overwrite, rate_hz=args.rate_hz,
+        staleness_s=args.staleness_s, horizon=args.horizon, robot=args.robot, topics=args.topics,
+        images_dir=args.images, compression=args.compression,
+        thresholds=thresholds_from_args(args),
+        overrides=read_overrides(args.overrides) if args.overrides else [],
+        overrides_file=str(args.overrides) if args.overrides else None)
+    args.out.mkdir(parents=True, exist_ok=True)
+    sources = find_inputs(args.inputs, pattern)
+    if not sources:
+        print(f"no inputs matching {pattern} in {', '.join(map(str, args.inputs))}",
+              file=sys.stderr)
+        return 1
+    outcome = run_batch(_Job(converter_class(settings), settings), sources,
+                        workers=args.workers, description=f"converting {args.format}")
+    print_summary(outcome.results, outcome.errors)
+    return 1 if outcome.errors else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,46 @@
+"""python -m roar_lab.label EPISODES... : relabel occlusion of episodes in place."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from roar_lab.batch import run_batch
+from roar_lab.data.episode import list_episodes
+from roar_lab.label.labeller import (EpisodeLabeller, OcclusionCounts, add_threshold_arguments,
+                                     thresholds_from_args)
+from roar_lab.label.overrides import read_overrides
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(prog="python -m roar_lab.label", description=__doc__)
+    parser.add_argument("episodes", nargs="+", type=Path, help="episode files or folders")
+    parser.add_argument("--overrides", type=Path, default=None,
+                        help="CSV of manual overrides: episode,start_frame,end_frame,sensor,value")
+    parser.add_argument("--workers", type=int, default=2, help="processes (default 2)")
+    add_threshold_arguments(parser)
+    return parser.parse_args(argv)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    overrides = read_overrides(args.overrides) if args.overrides else []
+    paths = [path for root in args.episodes for path in list_episodes(root)]
+    if not paths:
+        print(f"no episodes (*.mcap) under {', '.join(map(str, args.episodes))}", file=sys.stderr)
+        return 1
+    labeller = EpisodeLabeller(thresholds_from_args(args), overrides,
+                               str(args.overrides) if args.overrides else None)
+    outcome = run_batch(labeller, paths, workers=args.workers, description="labelling")
+    total = OcclusionCounts()
+    for _, counts in outcome.results:
+        total.add(counts)
+    print(f"episodes labelled: {len(outcome.results)}  {total.summary()}")
+    for path, error in outcome.errors:
+        print(f"FAILED {path}: {error}", file=sys.stderr)
+    return 1 if outcome.errors else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
