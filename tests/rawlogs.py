@@ -98,3 +98,31 @@ def _message(types, key, stamp, value, plan: BagPlan):
         return types["plan"](header=header, poses=poses)
     return types["nav_mode"](header=header, datalog_switch=1, drive_mode=value,
                              robot_controller_selection=0)
+
+
+def format_list(values) -> str:
+    return "[" + ", ".join(repr(float(v)) for v in values) + "]"
+
+
+def write_paad(folder: Path, split: str = "train", numbers=range(10), failure_at=(5,),
+               horizon: int = 10, missing_images=(), short_scan_rows=()) -> Path:
+    """A PAAD-release-style folder: `labeled_data_<split>.csv` and `images_<split>/`."""
+    folder.mkdir(parents=True, exist_ok=True)
+    images = folder / f"images_{split}"
+    images.mkdir(exist_ok=True)
+    numbers = list(numbers)
+    rows = ["image_name,lidar_scan,pred_traj_x,pred_traj_y,label"]
+    for row, number in enumerate(numbers):
+        name = f"{number:06d}.jpg"
+        if number not in missing_images:
+            (images / name).write_bytes(textured_jpeg(number))
+        steps_to_failure = min((f - number for f in failure_at if f >= number), default=None)
+        label = [int(steps_to_failure is not None and k >= steps_to_failure)
+                 for k in range(horizon)]
+        beams = 900 if row in short_scan_rows else 1081
+        cells = [name, format_list(scan_ranges(beams=beams)),
+                 format_list(0.2 * np.arange(1, 10)), format_list(np.zeros(9)), format_list(label)]
+        rows.append(",".join(f'"{cell}"' for cell in cells))
+    csv_path = folder / f"labeled_data_{split}.csv"
+    csv_path.write_text("\n".join(rows) + "\n")
+    return csv_path

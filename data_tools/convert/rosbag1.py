@@ -73,12 +73,18 @@ class _BagRun:
             connections = self._connections(reader)
             key_of = {conn.id: key for key, conns in connections.items() for conn in conns}
             last_time = None
+            counts = dict.fromkeys(connections, 0)
             for connection, time_ns, raw in reader.messages(
                     connections=[c for conns in connections.values() for c in conns]):
                 self._emit_frames_before(time_ns)
-                self._handle(key_of[connection.id], time_ns,
-                             reader.deserialize(raw, connection.msgtype))
+                key = key_of[connection.id]
+                self._handle(key, time_ns, reader.deserialize(raw, connection.msgtype))
+                counts[key] += 1
                 last_time = time_ns
+            if counts["nav_mode"] == 0:
+                raise ValueError(f"{self.bag_path}: no drive-mode messages on "
+                                 f"{self.converter.topics['nav_mode']}: cannot tell autonomous "
+                                 f"runs (the bag holds {sum(counts.values())} messages)")
             if self.segment is not None and last_time is not None:
                 self._emit_frames_before(last_time + 1)
                 self._close_segment(failed=False)

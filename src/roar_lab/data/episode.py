@@ -322,7 +322,11 @@ class EpisodeReader:
         self.path = Path(path)
         self._file: io.BufferedReader | None = None
         self._reader: SeekingReader | None = None
-        summary = self._mcap().get_summary()
+        try:
+            summary = self._mcap().get_summary()
+        except (McapError, ValueError, EOFError, StopIteration) as error:
+            raise EpisodeFormatError(f"{self.path}: cannot read the MCAP summary "
+                                     f"(truncated or corrupt): {error}") from error
         if summary is None:
             raise EpisodeFormatError(f"{self.path}: no MCAP summary (truncated or not indexed)")
         self._topic_by_channel = {cid: ch.topic for cid, ch in summary.channels.items()}
@@ -398,8 +402,8 @@ class EpisodeReader:
             raise IndexError(f"{self.path}: frame {index} out of range (0..{len(self) - 1})")
         timestamp_ns = int(self.timestamps_ns[index])
         messages = {}
-        for _, channel, message in self._mcap().iter_messages(start_time=timestamp_ns,
-                                                              end_time=timestamp_ns + 1):
+        for _, channel, message in self._mcap().iter_messages(starting_at=timestamp_ns,
+                                                              ending_at=timestamp_ns):
             messages[channel.topic] = message.data
         return self._decode(timestamp_ns, messages, index)
 

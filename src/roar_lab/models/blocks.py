@@ -1,0 +1,119 @@
+"""Building blocks shared by the models (reference layer sizes from facts.md, "Networks")."""
+
+import torch
+import torch.nn.functional as F
+from torch import Tensor, nn
+
+FEATURE_SIZE = 64  # every branch ends in a 64-wide feature
+LIDAR_SIZE = 1081  # Hokuyo UST-10LX: 270 degrees at 0.25 degree steps
+PATH_ROI_START, PATH_ROI_ROWS = 112, 128  # facts.md: path image rows 112..239 (a 128 x 320 crop)
+PATH_IMAGE_ROWS = 240
+
+
+def crop_path_roi(path_image: Tensor) -> Tensor:
+    """Keep the region of interest of a (B,1,240,320) path image; a (B,1,128,320) crop passes as is."""
+    rows = path_image.shape[-2]
+    if rows == PATH_IMAGE_ROWS:
+        return path_image[..., PATH_ROI_START:, :]
+    if rows == PATH_ROI_ROWS:
+        return path_image
+    raise ValueError(f"path_image must have {PATH_IMAGE_ROWS} or {PATH_ROI_ROWS} rows, got {rows}")
+
+
+class PathCNN(nn.Module):
+    """Planned-path image -> 64: ROI crop, three 3x3 stride-2 convs with max-pools (32 x 4 x 5), Linear."""
+
+    def __init__(self):
+        super().__init__()
+        self.convs = nn.Sequential(
+            nn.Conv2d(1, 8, 3, 2, 1), nn.ReLU(), nn.MaxPool2d((1, 2)),
+            nn.Conv2d(8, 16, 3, 2, 1), nn.ReLU(), nn.MaxPool2d(2),
+            nn.Conv2d(16, 32, 3, 2, 1), nn.ReLU(), nn.MaxPool2d(2),
+        )
+        self.fc = nn.Linear(32 * 4 * 5, FEATURE_SIZE)
+
+    def forward(self, path_image: Tensor) -> Tensor:
+        return F.relu(self.fc(self.convs(crop_path_roi(path_image)).flatten(1)))
+
+
+class CameraHead(nn.Module):
+    """Trainable head on the frozen trunk's (64,4,5): conv 3x3 64->32 + ReLU, Linear 640->64 + ReLU."""
+
+    def __init__(self):
+        super().__init__()
+        self.conv = nn.Conv2d(64, 32, 3, padding=1)
+        self.fc = nn.Linear(32 * 4 * 5, FEATURE_SIZE)
+
+    def forward(self, trunk_features: Tensor) -> Tensor:
+        return F.relu(self.fc(F.relu(self.conv(trunk_features)).flatten(1)))
+
+
+class LidarSVAE(nn.Module):
+    """Supervised VAE on the normalised scan; its feature is [means, log-variances] (64).
+
+    Training samples the latent; eval decodes the means, so inference is deterministic.
+    Returns the feature and the per-sample loss terms: summed squared reconstruction error and KL.
+    """
+
+    def __init__(self, latent_size: int = 32, hidden_size: int = 128):
+        super().__init__()
+        self.encoder = nn.Sequential(nn.Linear(LIDAR_SIZE, hidden_size), nn.ReLU())
+        self.means = nn.Linear(hidden_size, latent_size)
+        self.log_vars = nn.Linear(hidden_size, latent_size)
+        self.decoder = nn.Sequential(
+            nn.Linear(latent_size, hidden_size), nn.ReLU(), nn.Linear(hidden_size, LIDAR_SIZE), nn.Sigmoid()
+        )
+
+    def forward(self, lidar: Tensor) -> tuple[Tensor, dict[str, Tensor]]:
+        hidden = self.encoder(lidar)
+        means, log_vars = self.means(hidden), self.log_vars(hidden)
+        latent = means
+        if self.training:
+            latent = means + torch.randn_like(means) * torch.exp(0.5 * log_vars)
+        reconstruction = self.decoder(latent)
+        losses = {
+            "svae_reconstruction": (reconstruction - lidar).pow(2).sum(-1),
+            "svae_kl": -0.5 * (1 + log_vars - means.pow(2) - log_vars.exp()).sum(-1),
+        }
+        return torch.cat([means, log_vars], dim=-1), losses
+
+
+class OcclusionHead(nn.Module):
+    """Sensor feature -> (occlusion-biased feature o (32, after ReLU), occlusion logit).
+
+    The input dropout follows the ROAR authors' code (it touches only this head's input).
+    """
+
+    def __init__(self, hidden_size: int = 32, dropout: float = 0.5):
+        super().__init__()
+        self.dropout = nn.Dropout(dropout)
+        self.hidden = nn.Linear(FEATURE_SIZE, hidden_size)
+        self.out = nn.Linear(hidden_size, 1)
+
+    def forward(self, feature: Tensor) -> tuple[Tensor, Tensor]:
+        biased = F.relu(self.hidden(self.dropout(feature)))
+        return biased, self.out(biased).squeeze(-1)
+
+
+class AttentionFusion(nn.Module):
+    """Multi-head attention over tokens (B, L, 64); returns outputs and per-head weights (B, H, L, L)."""
+
+    def __init__(self, heads: int = 8):
+        super().__init__()
+        self.mha = nn.MultiheadAttention(FEATURE_SIZE, heads, batch_first=True)
+
+    def forward(self, queries: Tensor, tokens: Tensor) -> tuple[Tensor, Tensor]:
+        return self.mha(queries, tokens, tokens, need_weights=True, average_attn_weights=False)
+
+
+class PredictionHead(nn.Module):
+    """Fused feature -> T failure logits: Linear -> 128 + ReLU, dropout 0.5, Linear 128 -> T."""
+
+    def __init__(self, in_size: int, horizon: int, hidden_size: int = 128, dropout: float = 0.5):
+        super().__init__()
+        self.hidden = nn.Linear(in_size, hidden_size)
+        self.dropout = nn.Dropout(dropout)
+        self.out = nn.Linear(hidden_size, horizon)
+
+    def forward(self, fused: Tensor) -> Tensor:
+        return self.out(self.dropout(F.relu(self.hidden(fused))))

@@ -1,0 +1,130 @@
+"""ResNet-18 trunk with torchvision's module names, and the frozen camera trunk built on it.
+
+The camera trunk is ResNet-18 without pooling and fc (512 x 8 x 10 for a 240 x 320 image) followed by
+the visual-navigation net's 3x3 stride-2 conv 512->64, giving 64 x 4 x 5. It is frozen and always in
+eval mode, so BatchNorm statistics never move and an image gives the same features as a cache of them.
+"""
+
+from collections import OrderedDict
+from pathlib import Path
+
+import torch
+from torch import Tensor, nn
+
+CAMERA_IMAGE_SHAPE = (3, 240, 320)  # facts.md: 320 x 240 RGB camera
+CAMERA_FEATURE_SHAPE = (64, 4, 5)
+
+# nn.Sequential(*list(resnet18.children())[:-2]) in the reference VisionNavNet numbers its children;
+# these are the torchvision names of the ones that hold weights.
+_REFERENCE_INDEX_NAMES = {"0": "conv1", "1": "bn1", "4": "layer1", "5": "layer2", "6": "layer3", "7": "layer4"}
+
+
+class BasicBlock(nn.Module):
+    """torchvision's ResNet BasicBlock: two 3x3 convs with a residual, 1x1 downsample when shapes change."""
+
+    def __init__(self, in_channels: int, out_channels: int, stride: int = 1):
+        super().__init__()
+        self.conv1 = nn.Conv2d(in_channels, out_channels, 3, stride, 1, bias=False)
+        self.bn1 = nn.BatchNorm2d(out_channels)
+        self.relu = nn.ReLU(inplace=True)
+        self.conv2 = nn.Conv2d(out_channels, out_channels, 3, 1, 1, bias=False)
+        self.bn2 = nn.BatchNorm2d(out_channels)
+        self.downsample = None
+        if stride != 1 or in_channels != out_channels:
+            self.downsample = nn.Sequential(
+                nn.Conv2d(in_channels, out_channels, 1, stride, bias=False), nn.BatchNorm2d(out_channels)
+            )
+
+    def forward(self, x: Tensor) -> Tensor:
+        identity = x if self.downsample is None else self.downsample(x)
+        out = self.relu(self.bn1(self.conv1(x)))
+        out = self.bn2(self.conv2(out))
+        return self.relu(out + identity)
+
+
+def _layer(in_channels: int, out_channels: int, stride: int) -> nn.Sequential:
+    return nn.Sequential(BasicBlock(in_channels, out_channels, stride), BasicBlock(out_channels, out_channels))
+
+
+class ResNet18Trunk(nn.Sequential):
+    """ResNet-18 up to layer4 (no avgpool, no fc); state-dict keys are torchvision's."""
+
+    def __init__(self):
+        super().__init__(
+            OrderedDict(
+                conv1=nn.Conv2d(3, 64, 7, 2, 3, bias=False),
+                bn1=nn.BatchNorm2d(64),
+                relu=nn.ReLU(inplace=True),
+                maxpool=nn.MaxPool2d(3, 2, 1),
+                layer1=_layer(64, 64, 1),
+                layer2=_layer(64, 128, 2),
+                layer3=_layer(128, 256, 2),
+                layer4=_layer(256, 512, 2),
+            )
+        )
+        for module in self.modules():
+            if isinstance(module, nn.Conv2d):
+                nn.init.kaiming_normal_(module.weight, mode="fan_out", nonlinearity="relu")
+
+
+def visnav_state_dict(checkpoint: str | Path | dict) -> dict[str, Tensor]:
+    """Read a checkpoint and return its tensors under VisNavNet's keys (features.*, conv.*, fc.*, reg.*).
+
+    Accepts a path or a loaded object; a torchvision ResNet-18 state dict (its 1000-class fc is dropped),
+    a reference VisionNavNet checkpoint ``{'state_dict': {'features.0.weight': ...}}``, or an in-tree
+    VisNavNet state dict. A ``module.`` prefix (DataParallel) is removed.
+    """
+    if isinstance(checkpoint, (str, Path)):
+        checkpoint = torch.load(checkpoint, map_location="cpu", weights_only=True)
+    state_dict = checkpoint.get("state_dict", checkpoint)
+    state_dict = {key.removeprefix("module."): value for key, value in state_dict.items()}
+    if not any(key.startswith("features.") for key in state_dict):
+        return {f"features.{key}": value for key, value in state_dict.items() if not key.startswith("fc.")}
+    return {_torchvision_name(key): value for key, value in state_dict.items()}
+
+
+def _torchvision_name(key: str) -> str:
+    parts = key.split(".")
+    if parts[0] == "features" and parts[1] in _REFERENCE_INDEX_NAMES:
+        parts[1] = _REFERENCE_INDEX_NAMES[parts[1]]
+    return ".".join(parts)
+
+
+class CameraTrunk(nn.Module):
+    """Frozen ResNet-18 trunk + visual-navigation conv: (B,3,240,320) image -> (B,64,4,5) features."""
+
+    def __init__(self, checkpoint: str | Path | dict | None = None):
+        super().__init__()
+        self.features = ResNet18Trunk()
+        self.conv = nn.Conv2d(512, 64, 3, 2, 1)
+        if checkpoint is not None:
+            self.load_pretrained(checkpoint)
+        self.requires_grad_(False)
+        self.eval()
+
+    def train(self, mode: bool = True) -> "CameraTrunk":
+        """Stay in eval mode whatever the parent asks: the frozen BatchNorm statistics never move."""
+        return super().train(False)
+
+    def load_pretrained(self, checkpoint: str | Path | dict) -> list[str]:
+        """Load trunk weights (see ``visnav_state_dict``); returns the keys left as they were.
+
+        A torchvision checkpoint has no visual-navigation conv, so ``conv.weight`` and ``conv.bias`` stay.
+        """
+        state_dict = visnav_state_dict(checkpoint)
+        state_dict = {k: v for k, v in state_dict.items() if k.startswith(("features.", "conv."))}
+        missing, _ = self.load_state_dict(state_dict, strict=False)
+        if any(key.startswith("features.") for key in missing):
+            raise ValueError(f"checkpoint lacks ResNet-18 weights: {missing}")
+        return missing
+
+    def forward(self, images: Tensor) -> Tensor:
+        return self.conv(self.features(images))
+
+    def features_of(self, camera: Tensor) -> Tensor:
+        """Trunk features of a camera input that is either the image or the features already."""
+        if tuple(camera.shape[-3:]) == CAMERA_FEATURE_SHAPE:
+            return camera
+        if tuple(camera.shape[-3:]) == CAMERA_IMAGE_SHAPE:
+            return self(camera)
+        raise ValueError(f"camera must be (B,{CAMERA_IMAGE_SHAPE}) or (B,{CAMERA_FEATURE_SHAPE}), got {tuple(camera.shape)}")

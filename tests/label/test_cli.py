@@ -1,0 +1,39 @@
+import subprocess
+import sys
+
+from data_tools.convert.__main__ import main as convert_main
+from rawlogs import BagPlan, write_bag
+from roar_lab.data.episode import EpisodeReader, list_episodes
+
+
+def test_label_cli_relabels_in_place_with_overrides(tmp_path):
+    bag = write_bag(tmp_path / "run.bag", BagPlan(duration_s=6, occluded_lidar_s=(2.0, 3.0)))
+    assert convert_main(["--format", "rosbag1", "--workers", "1", "--out", str(tmp_path / "ep"),
+                         str(bag)]) == 0
+    (path,) = list_episodes(tmp_path / "ep")
+    before = EpisodeReader(path)
+    jpegs = [frame.jpeg for frame in before.frames()]
+    overrides = tmp_path / "overrides.csv"
+    overrides.write_text("episode,start_frame,end_frame,sensor,value\nrun_000,0,1,camera,1\n")
+    result = subprocess.run([sys.executable, "-m", "roar_lab.label", str(tmp_path / "ep"),
+                             "--overrides", str(overrides), "--lidar-median-m", "0.1"],
+                            capture_output=True, text=True, check=True)
+    assert "episodes labelled: 1" in result.stdout and "camera occluded: 0.1" in result.stdout
+    after = EpisodeReader(path)
+    arrays = after.arrays()
+    assert arrays.camera_occluded[:2].all() and not arrays.camera_occluded[2:].any()
+    assert not arrays.lidar_occluded.any()  # 0.12 m leaf is above the new 0.1 m threshold
+    assert after.frame(0).occlusion.camera_source == "manual"
+    assert after.metadata.labeller["thresholds"]["lidar_median_m"] == 0.1
+    assert after.metadata.labeller["manual_frames"] == 2
+    assert [frame.jpeg for frame in after.frames()] == jpegs
+
+
+def test_label_cli_reports_bad_files_and_goes_on(tmp_path):
+    bag = write_bag(tmp_path / "run.bag", BagPlan(duration_s=3))
+    convert_main(["--format", "rosbag1", "--workers", "1", "--out", str(tmp_path / "ep"), str(bag)])
+    (tmp_path / "ep" / "broken.mcap").write_bytes(b"\x89MCAP0\r\n broken")
+    result = subprocess.run([sys.executable, "-m", "roar_lab.label", str(tmp_path / "ep")],
+                            capture_output=True, text=True)
+    assert result.returncode == 1
+    assert "broken.mcap" in result.stderr and "episodes labelled: 1" in result.stdout
