@@ -16,6 +16,7 @@ from data_tools.convert.paad import PaadConverter
 from data_tools.convert.rosbag1 import BagConverter
 from data_tools.ros_types import DEFAULT_TOPICS
 from roar_lab.batch import run_batch
+from roar_lab.data.episode import remove_stale_temporaries
 from roar_lab.label.labeller import add_threshold_arguments, thresholds_from_args
 from roar_lab.label.overrides import read_overrides
 
@@ -109,6 +110,8 @@ def main(argv: list[str] | None = None) -> int:
         overrides=read_overrides(args.overrides) if args.overrides else [],
         overrides_file=str(args.overrides) if args.overrides else None)
     args.out.mkdir(parents=True, exist_ok=True)
+    for tmp in remove_stale_temporaries(args.out):
+        print(f"removed {tmp.name}, left by an interrupted run", file=sys.stderr)
     sources = find_inputs(args.inputs, pattern)
     if not sources:
         print(f"no inputs matching {pattern} in {', '.join(map(str, args.inputs))}",

@@ -114,3 +114,28 @@ def test_ground_truth_sidecar_is_carried(tmp_path):
     assert truth is not None and len(truth["camera_occluded"]) == len(episode)
     assert set(truth["failure_cause"]) == {"collision"}
     assert np.isinf(truth["obstacle_distance_m"][0]) and truth["obstacle_distance_m"][-1] == 1.5
+
+
+def test_killed_run_leaves_no_partial_episode_and_reruns(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+    modes = [(0.0, 2)] + [(t, m) for start in range(8, 120, 8) for t, m in ((start, 1),
+                                                                           (start + 1, 2))]
+    bag = write_bag(tmp_path / "long.bag", BagPlan(duration_s=120, modes=modes))
+    out = tmp_path / "ep"
+    process = subprocess.Popen([sys.executable, "-m", "data_tools.convert", "--format", "rosbag1",
+                                "--workers", "1", "--out", str(out), str(bag)])
+    deadline = time.time() + 60
+    while time.time() < deadline and not list(out.glob("long_00[2-9].mcap")):
+        time.sleep(0.01)
+    process.send_signal(signal.SIGKILL)
+    process.wait()
+    finished = list_episodes(out)
+    assert finished, "the run was killed before writing any episode"
+    for path in finished:
+        EpisodeReader(path)  # every episode under its final name is complete
+    assert convert("--out", out, bag) == 0  # not marked done: converted again, temporaries gone
+    assert len(list_episodes(out)) == 15
+    assert not list(out.glob(".*.tmp"))

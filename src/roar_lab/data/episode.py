@@ -415,12 +415,15 @@ class EpisodeReader:
             yield self._decode(timestamp_ns, payloads, index)
 
     def raw_frames(self, with_images: bool = True) -> Iterator[tuple[int, dict[str, bytes]]]:
-        """(timestamp, {topic: undecoded payload}) per frame, in order, in one pass."""
+        """(timestamp, {topic: undecoded payload}) per frame, in order, in one pass.
+
+        Messages are read in file order: the writer only accepts increasing frame times.
+        """
         topics = None if with_images else [
             topic for topic in self._topic_by_channel.values() if topic != TOPIC_CAMERA]
         pending: dict[str, bytes] = {}
         current_time = None
-        for _, channel, message in self._mcap().iter_messages(topics=topics, log_time_order=True):
+        for _, channel, message in self._mcap().iter_messages(topics=topics, log_time_order=False):
             if current_time is not None and message.log_time != current_time:
                 yield current_time, pending
                 pending = {}
@@ -536,6 +539,27 @@ def relabel_episode(
             payloads[TOPIC_OCCLUSION] = encode_occlusion(label)
             writer.copy_frame(log_time, payloads)
     return labels
+
+
+def remove_stale_temporaries(folder: str | Path) -> list[Path]:
+    """Delete temporary episode files left by writers that were killed (their process is gone)."""
+    removed = []
+    for tmp in Path(folder).glob(".*.mcap.*.tmp"):
+        pid = tmp.name.rsplit(".", 2)[-2]
+        if pid.isdigit() and not _process_alive(int(pid)):
+            tmp.unlink(missing_ok=True)
+            removed.append(tmp)
+    return removed
+
+
+def _process_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
 
 
 def list_episodes(root: str | Path) -> list[Path]:
