@@ -1,0 +1,122 @@
+"""Output shapes and the step / sequence contract, for every model and ablation."""
+
+import dataclasses
+
+import pytest
+import torch
+
+from roar_lab.models import OCCLUSION_SENSORS, StepInputs, StepOutputs
+
+from .conftest import config_params, make_model, random_inputs
+
+B, S, T = 3, 4, 10
+
+
+def check_shapes(model, outputs: StepOutputs, lead: tuple[int, ...]):
+    assert outputs.failure_logits.shape == (*lead, T)
+    assert outputs.failure_probs.shape == (*lead, T)
+    assert ((outputs.failure_probs >= 0) & (outputs.failure_probs <= 1)).all()
+    assert outputs.occlusion_sensors == model.occlusion_sensors
+    if model.predicts_occlusion:
+        assert outputs.occlusion_probs.shape == (*lead, len(model.occlusion_sensors))
+        assert set(model.occlusion_sensors) <= set(OCCLUSION_SENSORS)
+    else:
+        assert outputs.occlusion_logits is None and outputs.occlusion_probs is None
+    tokens = len(model.attention_tokens)
+    if outputs.attention is not None:
+        assert outputs.attention.shape == (*lead, 8, tokens, tokens)
+        assert outputs.attention_tokens == model.attention_tokens
+    if model.is_recurrent:
+        assert outputs.next_state.shape == (B, model.state_size)
+    else:
+        assert outputs.next_state is None
+    for value in outputs.aux_losses.values():
+        assert value.shape == lead
+
+
+@pytest.mark.parametrize("name, kwargs", config_params())
+def test_step_and_sequence_shapes(name, kwargs):
+    model = make_model(name, kwargs).eval()
+    with torch.no_grad():
+        check_shapes(model, model.step(random_inputs(B)), (B,))
+        check_shapes(model, model.forward_sequence(random_inputs(B, S)), (B, S))
+
+
+@pytest.mark.parametrize("name, kwargs", config_params())
+def test_sequence_equals_loop_of_steps(name, kwargs):
+    model = make_model(name, kwargs).eval()
+    window = random_inputs(2, S, seed=1)
+    with torch.no_grad():
+        sequence = model.forward_sequence(window)
+        state, steps = model.initial_state(2), []
+        for index in range(S):
+            step = model.step(dataclasses.replace(window.at(index), state=state))
+            state = step.next_state
+            steps.append(step)
+    loop = StepOutputs.stack(steps)
+    torch.testing.assert_close(sequence.failure_probs, loop.failure_probs)
+    for name_ in ("occlusion_probs", "attention", "next_state"):
+        if getattr(loop, name_) is None:
+            assert getattr(sequence, name_) is None
+        else:
+            torch.testing.assert_close(getattr(sequence, name_), getattr(loop, name_))
+    for key, value in loop.aux_losses.items():
+        torch.testing.assert_close(sequence.aux_losses[key], value)
+
+
+@pytest.mark.parametrize("name, kwargs", config_params())
+def test_same_seed_same_outputs(name, kwargs):
+    outputs = []
+    for _ in range(2):
+        model = make_model(name, kwargs, seed=7).train()  # dropout and SVAE sampling on
+        torch.manual_seed(3)
+        outputs.append(model.forward_sequence(random_inputs(2, 2)))
+    torch.testing.assert_close(outputs[0].failure_logits, outputs[1].failure_logits, rtol=0, atol=0)
+
+
+@pytest.mark.parametrize("name, kwargs", config_params())
+def test_attention_rows_sum_to_one(name, kwargs):
+    model = make_model(name, kwargs).eval()
+    with torch.no_grad():
+        attention = model.step(random_inputs(B)).attention
+    if attention is None:
+        pytest.skip("model has no attention")
+    torch.testing.assert_close(attention.sum(-1), torch.ones(attention.shape[:-1]))
+    assert (attention >= 0).all()
+
+
+@pytest.mark.parametrize("name, kwargs", config_params())
+def test_missing_input_is_named(name, kwargs):
+    model = make_model(name, kwargs)
+    needed = model.inputs[-1]
+    inputs = dataclasses.replace(random_inputs(1), **{needed: None})
+    with pytest.raises(ValueError, match=needed):
+        model.step(inputs)
+
+
+@pytest.mark.parametrize("name, kwargs", config_params())
+def test_properties_match_inputs(name, kwargs):
+    model = make_model(name, kwargs)
+    assert set(model.inputs) <= {f.name for f in dataclasses.fields(StepInputs)} - {"state"}
+    assert model.consumes_occlusion_labels == ("occlusion_labels" in model.inputs)
+    assert model.is_recurrent == (model.initial_state(2) is not None)
+    # a model reads nothing it does not declare
+    inputs = random_inputs(1)
+    declared = StepInputs(**{name_: getattr(inputs, name_) for name_ in model.inputs})
+    model.eval().step(declared)
+
+
+def test_path_roi_crop_accepts_cropped_image():
+    model = make_model("paad", {}).eval()
+    inputs = random_inputs(2)
+    cropped = dataclasses.replace(inputs, path_image=inputs.path_image[..., 112:, :])
+    with torch.no_grad():
+        torch.testing.assert_close(model.step(inputs).failure_probs, model.step(cropped).failure_probs)
+
+
+def test_declared_consumers_of_occlusion_labels():
+    consumers = {test_id for test_id, name, kwargs in [
+        ("roar", "roar", {}), ("fixed", "roar", {"ablation": "fixed_occlusion"}),
+        ("graph_fusion", "graph_fusion", {}), ("paad", "paad", {})]
+        if make_model(name, kwargs).consumes_occlusion_labels}
+    assert consumers == {"fixed", "graph_fusion"}
