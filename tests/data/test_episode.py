@@ -63,8 +63,12 @@ def test_round_trip_random_access_and_counts(tmp_path):
     counts = {summary.channels[c].topic: n
               for c, n in summary.statistics.channel_message_counts.items()}
     assert counts == {topic: 40 for topic in (*REQUIRED_TOPICS, TOPIC_TRUTH)}
+    for read, written in zip(reader.frames_range(5, 13), frames[5:13]):
+        assert_frames_equal(read, written)
     with pytest.raises(IndexError):
         reader.frame(40)
+    with pytest.raises(IndexError):
+        reader.frames_range(30, 41)
 
 
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])

@@ -407,6 +407,19 @@ class EpisodeReader:
             messages[channel.topic] = message.data
         return self._decode(timestamp_ns, messages, index)
 
+    def frames_range(self, start: int, stop: int) -> list[Frame]:
+        """Frames start..stop-1, read in one pass over the chunks that hold them."""
+        if not 0 <= start < stop <= len(self):
+            raise IndexError(f"{self.path}: frames {start}..{stop - 1} out of range "
+                             f"(0..{len(self) - 1})")
+        first, last = int(self.timestamps_ns[start]), int(self.timestamps_ns[stop - 1])
+        pending: dict[int, dict[str, bytes]] = {}
+        for _, channel, message in self._mcap().iter_messages(
+                starting_at=first, ending_at=last, log_time_order=False):
+            pending.setdefault(message.log_time, {})[channel.topic] = message.data
+        return [self._decode(int(t), pending.get(int(t), {}), start + offset)
+                for offset, t in enumerate(self.timestamps_ns[start:stop])]
+
     def frames(self, with_images: bool = True) -> Iterator[Frame]:
         """All frames in order, in one pass; without images, `jpeg` is empty."""
         for index, (timestamp_ns, payloads) in enumerate(self.raw_frames(with_images)):

@@ -1,0 +1,76 @@
+"""Scores over flattened (frame, horizon step) pairs: PR-AUC (average precision) and F1.
+
+A pair is predicted positive when its probability is >= the threshold. PR-AUC follows
+scikit-learn's `average_precision_score` (sum over thresholds of recall increase times precision),
+and is NaN when there is no positive pair.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+def _flat(labels, scores) -> tuple[np.ndarray, np.ndarray]:
+    labels = np.asarray(labels).reshape(-1).astype(bool)
+    scores = np.asarray(scores, dtype=np.float64).reshape(-1)
+    if labels.shape != scores.shape:
+        raise ValueError(f"{labels.size} labels for {scores.size} scores")
+    return labels, scores
+
+
+def precision_recall_curve(labels, scores) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(precision, recall, threshold) at each distinct score, highest threshold first."""
+    labels, scores = _flat(labels, scores)
+    order = np.argsort(-scores, kind="mergesort")
+    sorted_scores, sorted_labels = scores[order], labels[order]
+    last_of_value = np.r_[np.flatnonzero(np.diff(sorted_scores)), sorted_scores.size - 1]
+    true_positives = np.cumsum(sorted_labels)[last_of_value]
+    predicted = last_of_value + 1
+    precision = true_positives / predicted
+    recall = true_positives / max(int(labels.sum()), 1)
+    return precision, recall, sorted_scores[last_of_value]
+
+
+def average_precision(labels, scores) -> float:
+    labels_flat, _ = _flat(labels, scores)
+    if not labels_flat.any():
+        return float("nan")
+    precision, recall, _ = precision_recall_curve(labels, scores)
+    return float(np.sum(np.diff(np.r_[0.0, recall]) * precision))
+
+
+def f1_score(labels, scores, threshold: float = 0.5) -> float:
+    labels, scores = _flat(labels, scores)
+    predicted = scores >= threshold
+    true_positives = np.sum(predicted & labels)
+    denominator = predicted.sum() + labels.sum()
+    return float(2 * true_positives / denominator) if denominator else 0.0
+
+
+def best_f1_threshold(labels, scores) -> tuple[float, float]:
+    """(threshold, F1) of the threshold that maximises F1."""
+    precision, recall, thresholds = precision_recall_curve(labels, scores)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        f1 = np.where(precision + recall > 0, 2 * precision * recall / (precision + recall), 0.0)
+    best = int(np.argmax(f1))
+    return float(thresholds[best]), float(f1[best])
+
+
+@dataclass
+class Scores:
+    pr_auc: float
+    f1: float
+    positives: int
+    pairs: int
+
+    def as_dict(self, prefix: str = "") -> dict[str, float]:
+        return {f"{prefix}pr_auc": self.pr_auc, f"{prefix}f1": self.f1,
+                f"{prefix}positive_rate": self.positives / max(self.pairs, 1)}
+
+
+def score(labels, scores, threshold: float = 0.5) -> Scores:
+    labels_flat, _ = _flat(labels, scores)
+    return Scores(pr_auc=average_precision(labels, scores), f1=f1_score(labels, scores, threshold),
+                  positives=int(labels_flat.sum()), pairs=labels_flat.size)

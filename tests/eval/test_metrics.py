@@ -1,0 +1,40 @@
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from sklearn.metrics import average_precision_score, f1_score as sk_f1
+
+from roar_lab.eval.metrics import average_precision, best_f1_threshold, f1_score, score
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 10_000), size=st.integers(2, 400), rounding=st.sampled_from([None, 1, 2]))
+def test_match_scikit_learn_on_random_inputs(seed, size, rounding):
+    rng = np.random.default_rng(seed)
+    labels = rng.random((size, 10)) < rng.uniform(0.02, 0.5)
+    scores = rng.random((size, 10))
+    if rounding is not None:
+        scores = np.round(scores, rounding)  # ties
+    labels[0, 0] = True
+    assert average_precision(labels, scores) == pytest.approx(
+        average_precision_score(labels.ravel(), scores.ravel()), abs=1e-12)
+    assert f1_score(labels, scores, 0.5) == pytest.approx(
+        sk_f1(labels.ravel(), scores.ravel() >= 0.5, zero_division=0.0), abs=1e-12)
+
+
+def test_best_threshold_is_best():
+    rng = np.random.default_rng(0)
+    labels = rng.random(500) < 0.1
+    scores = np.clip(labels * 0.3 + rng.random(500) * 0.7, 0, 1)
+    threshold, best = best_f1_threshold(labels, scores)
+    assert best == pytest.approx(f1_score(labels, scores, threshold))
+    for candidate in np.linspace(0, 1, 101):
+        assert f1_score(labels, scores, candidate) <= best + 1e-12
+
+
+def test_edge_cases():
+    assert np.isnan(average_precision(np.zeros(5), np.random.rand(5)))
+    assert f1_score(np.zeros(4), np.zeros(4)) == 0.0
+    assert score(np.eye(3), np.eye(3)).pr_auc == 1.0
+    with pytest.raises(ValueError):
+        average_precision(np.zeros(3), np.zeros(4))
