@@ -78,24 +78,22 @@ class SampleOptions:
 
 
 class WindowDataset(torch.utils.data.Dataset):
-    """Training windows; index `2 * window + flipped` (see RebalancedSampler)."""
+    """Training windows. A sample id is `epoch * len(self) + 2 * window + flipped` (see
+    RebalancedSampler); the colour jitter is drawn from (seed, sample id)."""
 
     def __init__(self, episodes: list[EpisodeInfo], windows: list[Window], options: SampleOptions):
         self.frames = _EpisodeFrames(episodes)
         self.windows = windows
         self.options = options
-        self.epoch = 0
-
-    def set_epoch(self, epoch: int) -> None:
-        self.epoch = epoch
 
     def __len__(self) -> int:
         return 2 * len(self.windows)
 
-    def __getitem__(self, index: int) -> dict[str, np.ndarray]:
+    def __getitem__(self, sample_id: int) -> dict[str, np.ndarray]:
+        index = sample_id % len(self)
         window, flipped = self.windows[index // 2], bool(index % 2)
         options = self.options
-        rng = np.random.default_rng((options.seed, self.epoch, index))
+        rng = np.random.default_rng((options.seed, sample_id))
         jitter = rng if options.cache is None and rng.random() < options.colour_jitter_p else None
         frames = self.frames.read(window.episode, window.start, window.start + window.length)
         items = [frame_inputs(frame, options.config, flipped, jitter, options.cache is None)

@@ -87,8 +87,10 @@ def make_windows(episodes: list[EpisodeInfo], length: int, stride: int) -> list[
 
 
 class RebalancedSampler(torch.utils.data.Sampler[int]):
-    """Sample indices `2 * window + flipped` for one epoch, redrawn from (seed, epoch).
+    """Sample ids for one epoch, redrawn from (seed, epoch).
 
+    A sample id is `epoch * 2 * len(windows) + 2 * window + flipped`: it carries the epoch to the
+    dataset (for its seeded augmentation) without any state shared with the worker processes.
     Call `set_epoch` before each epoch (the trainer does) so a resumed run sees the same samples.
     """
 
@@ -100,11 +102,18 @@ class RebalancedSampler(torch.utils.data.Sampler[int]):
         self.flip_anomalous = flip_anomalous
         self.seed = seed
         self.epoch = 0
+        self.samples_per_epoch = 2 * len(windows)
+        self._cached: tuple[int, np.ndarray] | None = None
 
     def set_epoch(self, epoch: int) -> None:
         self.epoch = epoch
 
     def _epoch_indices(self) -> np.ndarray:
+        if self._cached is None or self._cached[0] != self.epoch:
+            self._cached = (self.epoch, self._draw())
+        return self._cached[1]
+
+    def _draw(self) -> np.ndarray:
         rng = np.random.default_rng((self.seed, self.epoch))
         anomalous = [2 * self.anomalous]
         if self.flip_anomalous:
@@ -116,7 +125,8 @@ class RebalancedSampler(torch.utils.data.Sampler[int]):
             normal_count = min(len(self.normal),
                                int(round(self.normal_per_anomalous * len(anomalous_samples))))
         normal_samples = 2 * rng.choice(self.normal, size=normal_count, replace=False)
-        return rng.permutation(np.concatenate([anomalous_samples, normal_samples]))
+        order = rng.permutation(np.concatenate([anomalous_samples, normal_samples]))
+        return order + self.epoch * self.samples_per_epoch
 
     def __iter__(self):
         return iter(self._epoch_indices().tolist())

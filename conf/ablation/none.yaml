@@ -1,0 +1,2 @@
+# The complete model.
+name: none

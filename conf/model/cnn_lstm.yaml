@@ -1,0 +1,3 @@
+name: cnn_lstm
+# extra constructor arguments of the model
+params: {}

@@ -1,0 +1,3 @@
+name: graph_fusion
+# extra constructor arguments of the model
+params: {}

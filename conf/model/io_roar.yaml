@@ -1,0 +1,3 @@
+name: io_roar
+# extra constructor arguments of the model
+params: {}

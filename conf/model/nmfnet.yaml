@@ -1,0 +1,3 @@
+name: nmfnet
+# extra constructor arguments of the model
+params: {}

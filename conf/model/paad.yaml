@@ -1,0 +1,3 @@
+name: paad
+# extra constructor arguments of the model
+params: {}

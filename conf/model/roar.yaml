@@ -1,0 +1,3 @@
+name: roar
+# extra constructor arguments of the model
+params: {}

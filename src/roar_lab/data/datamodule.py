@@ -1,0 +1,116 @@
+"""Episodes folder -> train / validation / test DataLoaders.
+
+Splits come from each episode's metadata (`train` or `test`); the validation split is a held-out
+part of the training episodes, by episode. Training reads rebalanced windows; validation and test
+read whole episodes in order (batch size 1 chunk, the state carried by the task).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from roar_lab.data.dataset import EpisodeChunkDataset, SampleOptions, WindowDataset, collate
+from roar_lab.data.episode import list_episodes
+from roar_lab.data.feature_cache import FeatureCache, trunk_key
+from roar_lab.data.preprocess import PreprocessConfig
+from roar_lab.data.windows import (EpisodeInfo, RebalancedSampler, make_windows, read_episode_info,
+                                   split_validation)
+from roar_lab.engine import DataModule
+
+
+@dataclass
+class DataSettings:
+    root: Path
+    window_length: int = 8  # paper: sequences of 8 samples
+    window_stride: int = 8
+    val_fraction: float = 0.15
+    normal_per_anomalous: float = 1.0
+    flip_anomalous: bool = True
+    colour_jitter_p: float = 0.5  # facts.md; only on the online path (no feature cache)
+    feature_cache: bool = True
+    batch_size: int = 16
+    eval_chunk_length: int = 64
+    num_workers: int = 0
+    preprocess: PreprocessConfig = field(default_factory=PreprocessConfig)
+
+
+class EpisodeDataModule(DataModule):
+    def __init__(self, settings: DataSettings, camera_trunk: torch.nn.Module | None, seed: int = 0):
+        super().__init__()
+        self.settings = settings
+        self.camera_trunk = camera_trunk
+        self.seed = seed
+        self.splits: dict[str, list[EpisodeInfo]] = {}
+        self.cache: FeatureCache | None = None
+
+    def setup(self, stage: str | None = None) -> None:
+        if self.splits:
+            return
+        paths = list_episodes(self.settings.root)
+        if not paths:
+            raise FileNotFoundError(f"{self.settings.root}: no episodes (*.mcap)")
+        infos = [read_episode_info(path) for path in paths]
+        unknown = [str(info.path) for info in infos if info.split not in ("train", "test")]
+        if unknown:
+            raise ValueError(f"episodes without a train/test split in their metadata: "
+                             f"{unknown[:5]} (convert with --split)")
+        train = [info for info in infos if info.split == "train"]
+        train, val = split_validation(train, self.settings.val_fraction, self.seed)
+        self.splits = {"train": train, "val": val,
+                       "test": [info for info in infos if info.split == "test"]}
+        self.windows = make_windows(train, self.settings.window_length, self.settings.window_stride)
+        if self.settings.feature_cache:
+            self._build_cache()
+
+    def _build_cache(self) -> None:
+        if self.camera_trunk is None:
+            raise ValueError("the feature cache needs the model's camera trunk")
+        config = self.settings.preprocess
+        self.cache = FeatureCache(self.settings.root, trunk_key(self.camera_trunk, config))
+        flipped: dict[Path, set[int]] = {}
+        if self.settings.flip_anomalous:
+            for window in self.windows:
+                if window.anomalous:
+                    frames = range(window.start, window.start + window.length)
+                    flipped.setdefault(self.splits["train"][window.episode].path, set()).update(frames)
+        paths = [info.path for split in self.splits.values() for info in split]
+        device = next(self.camera_trunk.parameters()).device.type
+        self.cache.build(paths, {path: np.array(sorted(frames), dtype=np.int64)
+                                 for path, frames in flipped.items()},
+                         self.camera_trunk, config, device=device)
+
+    def _options(self, jitter: float) -> SampleOptions:
+        return SampleOptions(config=self.settings.preprocess, colour_jitter_p=jitter,
+                             cache=self.cache, seed=self.seed)
+
+    def train_dataloader(self):
+        dataset = WindowDataset(self.splits["train"], self.windows,
+                                self._options(self.settings.colour_jitter_p))
+        sampler = RebalancedSampler(self.windows, self.settings.normal_per_anomalous,
+                                    self.settings.flip_anomalous, self.seed)
+        return torch.utils.data.DataLoader(dataset, batch_size=self.settings.batch_size,
+                                           sampler=sampler, collate_fn=collate,
+                                           num_workers=self.settings.num_workers,
+                                           drop_last=False,
+                                           persistent_workers=self.settings.num_workers > 0)
+
+    def _evaluation_loader(self, split: str):
+        if not self.splits.get(split):
+            return None
+        dataset = EpisodeChunkDataset(self.splits[split], self.settings.eval_chunk_length,
+                                      self._options(0.0))
+        return torch.utils.data.DataLoader(dataset, batch_size=1, shuffle=False, collate_fn=collate,
+                                           num_workers=self.settings.num_workers)
+
+    def val_dataloader(self):
+        return self._evaluation_loader("val")
+
+    def test_dataloader(self):
+        return self._evaluation_loader("test")
+
+    def predict_dataloader(self):
+        return self._evaluation_loader("test")

@@ -1,0 +1,125 @@
+"""The task: any step model + the paper's loss + the anomaly metrics, as one engine Module.
+
+Training runs windows (state zero at the first frame); validation and test run whole episodes in
+order, chunk after chunk, carrying the state from one chunk of an episode to the next.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from roar_lab.engine import Module
+from roar_lab.eval.metrics import best_f1_threshold, score
+from roar_lab.eval.runner import batch_inputs, run_chunk
+from roar_lab.models.interface import StepModel
+from roar_lab.models.loss import compute_loss
+
+
+@dataclass
+class LossWeights:
+    alpha: float = 6.21  # paper Sec. III-C
+    beta: float = 0.621  # paper: 0.1 alpha
+    gamma: float = 0.621  # paper: 0.1 alpha
+
+
+@dataclass
+class OptimizerSettings:
+    lr: float = 0.0005  # paper
+    weight_decay: float = 0.00015  # paper
+
+
+class AnomalyTask(Module):
+    def __init__(self, model: StepModel, loss_weights: LossWeights, optimizer: OptimizerSettings,
+                 reset_state: bool = False, hparams: dict | None = None):
+        super().__init__()
+        self.model = model
+        self.loss_weights = loss_weights
+        self.optimizer_settings = optimizer
+        self.reset_state = reset_state
+        self.hparams = hparams or {}
+        self._state = None
+        self._collected: list[tuple[np.ndarray, np.ndarray]] = []
+        self.val_threshold: float | None = None
+
+    def batch_size_of(self, batch: dict[str, torch.Tensor]) -> int:
+        """Frames in a batch: a (B, S) window counts as B * S."""
+        return int(batch["failure"].shape[0] * batch["failure"].shape[1])
+
+    def _loss(self, outputs, batch) -> dict[str, torch.Tensor]:
+        weights = self.loss_weights
+        return compute_loss(outputs, batch["failure"], batch["occlusion_labels"],
+                            alpha=weights.alpha, beta=weights.beta, gamma=weights.gamma)
+
+    def training_step(self, batch, batch_idx):
+        outputs = self.model.forward_sequence(batch_inputs(batch))
+        losses = self._loss(outputs, batch)
+        frames = self.batch_size_of(batch)
+        for name, value in losses.items():
+            self.log(f"train/{name}", value.detach(), on_step=name == "loss", on_epoch=True,
+                     prog_bar=name == "loss", batch_size=frames)
+        return losses["loss"]
+
+    def _evaluation_step(self, batch, stage: str) -> None:
+        if bool(batch["first"].reshape(-1)[0]):
+            self._state = None
+        outputs = run_chunk(self.model, batch, self._state, self.reset_state)
+        self._state = outputs.next_state
+        losses = self._loss(outputs, batch)
+        self.log(f"{stage}/loss", losses["loss"], on_epoch=True, batch_size=self.batch_size_of(batch))
+        self._collected.append((batch["failure"].reshape(-1, batch["failure"].shape[-1]).cpu().numpy(),
+                                outputs.failure_probs.float().reshape(-1, batch["failure"].shape[-1])
+                                .cpu().numpy()))
+
+    def _start_evaluation(self) -> None:
+        self._state, self._collected = None, []
+
+    def _finish_evaluation(self, stage: str) -> None:
+        if not self._collected:
+            return
+        labels = np.concatenate([labels for labels, _ in self._collected])
+        probs = np.concatenate([probs for _, probs in self._collected])
+        scores = score(labels, probs)
+        self.log(f"{stage}/pr_auc", scores.pr_auc)
+        self.log(f"{stage}/f1", scores.f1)
+        if stage == "val":
+            self.val_threshold, best_f1 = best_f1_threshold(labels, probs)
+            self.log("val/best_f1", best_f1)
+            self.log("val/best_threshold", self.val_threshold)
+        elif self.val_threshold is not None:
+            self.log(f"{stage}/f1_at_val_threshold", score(labels, probs, self.val_threshold).f1)
+        self._collected = []
+
+    def on_validation_epoch_start(self):
+        self._start_evaluation()
+
+    def validation_step(self, batch, batch_idx):
+        self._evaluation_step(batch, "val")
+
+    def on_validation_epoch_end(self):
+        self._finish_evaluation("val")
+
+    def on_test_epoch_start(self):
+        self._start_evaluation()
+
+    def test_step(self, batch, batch_idx):
+        self._evaluation_step(batch, "test")
+
+    def on_test_epoch_end(self):
+        self._finish_evaluation("test")
+
+    def predict_step(self, batch, batch_idx):
+        if bool(batch["first"].reshape(-1)[0]):
+            self._state = None
+        outputs = run_chunk(self.model, batch, self._state, self.reset_state)
+        self._state = outputs.next_state
+        return {"episode": int(batch["episode"].reshape(-1)[0]),
+                "failure_probs": outputs.failure_probs[0].float().cpu(),
+                "failure_labels": batch["failure"][0].cpu()}
+
+    def configure_optimizers(self):
+        trainable = [p for p in self.model.parameters() if p.requires_grad]
+        return torch.optim.Adam(trainable, lr=self.optimizer_settings.lr,
+                                weight_decay=self.optimizer_settings.weight_decay)

@@ -1,0 +1,49 @@
+from pathlib import Path
+
+import numpy as np
+
+from roar_lab.data.windows import (EpisodeInfo, RebalancedSampler, Window, make_windows,
+                                   split_validation)
+
+
+def info(frames: int, fails: bool, name: str = "ep") -> EpisodeInfo:
+    failure = np.zeros((frames, 10), np.uint8)
+    if fails:
+        for t in range(frames):
+            failure[t] = np.arange(10) >= frames - 1 - t
+    return EpisodeInfo(Path(f"{name}.mcap"), "train", failure, np.zeros((frames, 2), np.float32))
+
+
+def test_windows_are_contiguous_and_flag_anomalies():
+    windows = make_windows([info(20, True), info(5, False), info(16, False)], length=8, stride=8)
+    assert [(w.episode, w.start) for w in windows] == [(0, 0), (0, 8), (2, 0), (2, 8)]
+    # failure at frame 19: frames >= 10 have a positive label, so both windows of episode 0 hit
+    assert [w.anomalous for w in windows] == [False, True, False, False]
+    assert len(make_windows([info(20, False)], length=8, stride=1)) == 13
+
+
+def test_sampler_rebalances_and_is_seeded_per_epoch():
+    windows = [Window(0, i, 8, anomalous=i < 10) for i in range(100)]
+    sampler = RebalancedSampler(windows, normal_per_anomalous=1.0, flip_anomalous=True, seed=3)
+    first = list(sampler)
+    ids = np.array(first) % 200
+    flipped = ids % 2 == 1
+    assert len(first) == len(sampler) == 40 and flipped.sum() == 10
+    assert all(windows[i // 2].anomalous for i in ids[flipped])
+    assert sum(not windows[i // 2].anomalous for i in ids) == 20
+    assert list(sampler) == first
+    sampler.set_epoch(1)
+    second = list(sampler)
+    assert second != first and min(second) >= 200
+    other = RebalancedSampler(windows, 1.0, True, seed=3)
+    other.set_epoch(1)
+    assert list(other) == second
+
+
+def test_validation_split_is_by_episode_and_keeps_failures():
+    episodes = [info(30, i % 3 == 0, f"e{i}") for i in range(30)]
+    train, val = split_validation(episodes, 0.2, seed=0)
+    assert {e.path for e in train}.isdisjoint({e.path for e in val})
+    assert len(train) + len(val) == 30
+    assert any(e.failure.any() for e in val) and any(not e.failure.any() for e in val)
+    assert 0.15 <= sum(e.frames for e in val) / 900 <= 0.3
