@@ -7,7 +7,7 @@ import torch
 
 from roar_lab.models import OCCLUSION_SENSORS, StepInputs, StepOutputs
 
-from .conftest import config_params, make_model, random_inputs
+from .conftest import CONFIGS, config_params, make_model, random_inputs
 
 B, S, T = 3, 4, 10
 
@@ -115,8 +115,8 @@ def test_path_roi_crop_accepts_cropped_image():
 
 
 def test_declared_consumers_of_occlusion_labels():
-    consumers = {test_id for test_id, name, kwargs in [
-        ("roar", "roar", {}), ("fixed", "roar", {"ablation": "fixed_occlusion"}),
-        ("graph_fusion", "graph_fusion", {}), ("paad", "paad", {})]
-        if make_model(name, kwargs).consumes_occlusion_labels}
-    assert consumers == {"fixed", "graph_fusion"}
+    consumers = {test_id for test_id, name, kwargs in CONFIGS if make_model(name, kwargs).consumes_occlusion_labels}
+    assert consumers == {"roar-fixed_occlusion", "io_roar-fixed_occlusion", "graph_fusion"}
+    recurrent = {test_id for test_id, name, kwargs in CONFIGS if make_model(name, kwargs).is_recurrent}
+    assert recurrent == {"roar", "roar-no_occlusion", "roar-fixed_occlusion", "roar-reset_state", "io_roar",
+                         "io_roar-no_occlusion", "io_roar-fixed_occlusion", "graph_fusion"}

@@ -81,7 +81,7 @@ def test_visnav_net_regresses_two_values_and_hands_over_its_trunk():
     images = torch.randn(1, 3, 240, 320)
     with torch.no_grad():
         assert visnav(images).shape == (1, 2)
-        trunk = visnav.camera_trunk()
+        trunk = visnav.to_camera_trunk()
         torch.testing.assert_close(trunk(images), visnav.conv(visnav.features(images)))
     assert not any(p.requires_grad for p in trunk.parameters())
 

@@ -31,6 +31,6 @@ class VisNavNet(nn.Module):
             raise ValueError(f"unexpected keys in checkpoint: {unexpected}")
         return missing
 
-    def camera_trunk(self) -> CameraTrunk:
+    def to_camera_trunk(self) -> CameraTrunk:
         """A frozen CameraTrunk holding this net's trunk and conv weights."""
         return CameraTrunk(self.state_dict())
