@@ -27,7 +27,8 @@ def config_params():
     return [pytest.param(name, kwargs, id=test_id) for test_id, name, kwargs in CONFIGS]
 
 
-def random_inputs(batch: int, length: int | None = None, images: bool = False, horizon: int = 10, seed: int = 0) -> StepInputs:
+def random_inputs(batch: int, length: int | None = None, images: bool = False, horizon: int = 10,
+                  seed: int = 0) -> StepInputs:
     """Every StepInputs field but state, for a step (length None) or a (batch, length) window.
 
     The camera is the trunk's feature map unless images=True (ResNet forwards are slow on a CPU).

@@ -80,7 +80,8 @@ def test_attention_rows_sum_to_one(name, kwargs):
     with torch.no_grad():
         attention = model.step(random_inputs(B)).attention
     if attention is None:
-        pytest.skip("model has no attention")
+        assert model.attention_tokens == ()
+        return
     torch.testing.assert_close(attention.sum(-1), torch.ones(attention.shape[:-1]))
     assert (attention >= 0).all()
 
@@ -104,6 +105,17 @@ def test_properties_match_inputs(name, kwargs):
     inputs = random_inputs(1)
     declared = StepInputs(**{name_: getattr(inputs, name_) for name_ in model.inputs})
     model.eval().step(declared)
+
+
+@pytest.mark.parametrize("name", ["cnn_lstm", "nmfnet"])
+def test_planned_path_longer_than_horizon_is_cut_and_shorter_refused(name):
+    model = make_model(name, {}).eval()
+    inputs = random_inputs(2)
+    longer = dataclasses.replace(inputs, planned_path=torch.cat([inputs.planned_path, torch.ones(2, 3, 2)], 1))
+    with torch.no_grad():
+        torch.testing.assert_close(model.step(longer).failure_probs, model.step(inputs).failure_probs)
+        with pytest.raises(ValueError, match="poses"):
+            model.step(dataclasses.replace(inputs, planned_path=inputs.planned_path[:, :9]))
 
 
 def test_path_roi_crop_accepts_cropped_image():

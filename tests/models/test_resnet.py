@@ -32,7 +32,8 @@ def random_like(state_dict: dict) -> dict:
 
 def torchvision_state_dict() -> dict:
     trunk = random_like(ResNet18Trunk().state_dict())
-    assert len(TORCHVISION_RESNET18_KEYS) == 122 and set(trunk) == set(TORCHVISION_RESNET18_KEYS) - {"fc.weight", "fc.bias"}
+    assert len(TORCHVISION_RESNET18_KEYS) == 122
+    assert set(trunk) == set(TORCHVISION_RESNET18_KEYS) - {"fc.weight", "fc.bias"}
     return {**trunk, "fc.weight": torch.randn(1000, 512), "fc.bias": torch.randn(1000)}
 
 

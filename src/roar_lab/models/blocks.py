@@ -20,6 +20,13 @@ def crop_path_roi(path_image: Tensor) -> Tensor:
     raise ValueError(f"path_image must have {PATH_IMAGE_ROWS} or {PATH_ROI_ROWS} rows, got {rows}")
 
 
+def first_poses(planned_path: Tensor, horizon: int) -> Tensor:
+    """The first T planned poses (B,T,2) of a (B,P,2) plan, P >= T."""
+    if planned_path.shape[1] < horizon:
+        raise ValueError(f"planned_path has {planned_path.shape[1]} poses, the horizon needs {horizon}")
+    return planned_path[:, :horizon]
+
+
 class PathCNN(nn.Module):
     """Planned-path image -> 64: ROI crop, three 3x3 stride-2 convs with max-pools (32 x 4 x 5), Linear."""
 

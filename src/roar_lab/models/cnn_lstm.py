@@ -5,10 +5,9 @@ then reads the first T planned poses one per step, and each output gives the fai
 future step. Stateless across frames: the LSTM runs over the horizon, not over time.
 """
 
-import torch
 from torch import Tensor, nn
 
-from .blocks import FEATURE_SIZE, CameraHead
+from .blocks import FEATURE_SIZE, CameraHead, first_poses
 from .interface import StepInputs, StepModel, StepOutputs
 from .resnet import CameraTrunk
 
@@ -16,7 +15,9 @@ from .resnet import CameraTrunk
 class CNNLSTM(StepModel):
     inputs = ("camera", "planned_path")
 
-    def __init__(self, horizon: int = 10, hidden_size: int = 64, action_size: int = 32, trunk_checkpoint: str | None = None):
+    def __init__(
+        self, horizon: int = 10, hidden_size: int = 64, action_size: int = 32, trunk_checkpoint: str | None = None
+    ):
         super().__init__(horizon)
         self.camera_trunk = CameraTrunk(trunk_checkpoint)
         self.camera_head = CameraHead()
@@ -27,7 +28,7 @@ class CNNLSTM(StepModel):
 
     def encode(self, inputs: StepInputs) -> tuple[dict[str, Tensor], dict[str, Tensor]]:
         camera = self.camera_head(self.camera_trunk.features_of(inputs.camera))
-        return {"camera": camera, "planned_path": inputs.planned_path[:, : self.horizon]}, {}
+        return {"camera": camera, "planned_path": first_poses(inputs.planned_path, self.horizon)}, {}
 
     def fuse(self, features: dict[str, Tensor], state: None) -> StepOutputs:
         hidden, cell = self.initial_lstm_state(features["camera"]).unsqueeze(0).chunk(2, dim=-1)

@@ -5,7 +5,6 @@ binary cross-entropies (on logits). Every term is divided by the number of sampl
 for a step, B*S for a (B, S) window. Terms a model does not produce are zero.
 """
 
-import torch
 import torch.nn.functional as F
 from torch import Tensor
 
@@ -38,7 +37,8 @@ def compute_loss(
             raise ValueError("the model predicts occlusion: occlusion_labels are needed")
         for column, sensor in enumerate(outputs.occlusion_sensors):
             labels = occlusion_labels[..., OCCLUSION_SENSORS.index(sensor)].to(zero.dtype)
-            occlusion[sensor] = F.binary_cross_entropy_with_logits(outputs.occlusion_logits[..., column], labels, reduction="sum")
+            logits = outputs.occlusion_logits[..., column]
+            occlusion[sensor] = F.binary_cross_entropy_with_logits(logits, labels, reduction="sum")
     total = svae + alpha * anomaly + beta * occlusion["camera"] + gamma * occlusion["lidar"]
     terms = {"loss": total, "svae": svae, "anomaly": anomaly,
              "camera_occlusion": occlusion["camera"], "lidar_occlusion": occlusion["lidar"]}

@@ -7,7 +7,7 @@ poses. Each branch gives 64 features; [camera, lidar, actions] (192) go to the p
 import torch
 from torch import Tensor, nn
 
-from .blocks import FEATURE_SIZE, LIDAR_SIZE, CameraHead, PredictionHead
+from .blocks import FEATURE_SIZE, LIDAR_SIZE, CameraHead, PredictionHead, first_poses
 from .interface import StepInputs, StepModel, StepOutputs
 from .resnet import CameraTrunk
 
@@ -31,7 +31,7 @@ class NMFNet(StepModel):
         return {
             "camera": self.camera_head(self.camera_trunk.features_of(inputs.camera)),
             "lidar": self.lidar_branch(inputs.lidar),
-            "actions": self.action_branch(inputs.planned_path[:, : self.horizon].flatten(1)),
+            "actions": self.action_branch(first_poses(inputs.planned_path, self.horizon).flatten(1)),
         }, {}
 
     def fuse(self, features: dict[str, Tensor], state: None) -> StepOutputs:

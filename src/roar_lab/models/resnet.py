@@ -127,4 +127,5 @@ class CameraTrunk(nn.Module):
             return camera
         if tuple(camera.shape[-3:]) == CAMERA_IMAGE_SHAPE:
             return self(camera)
-        raise ValueError(f"camera must be (B,{CAMERA_IMAGE_SHAPE}) or (B,{CAMERA_FEATURE_SHAPE}), got {tuple(camera.shape)}")
+        expected = f"(B,{CAMERA_IMAGE_SHAPE}) or (B,{CAMERA_FEATURE_SHAPE})"
+        raise ValueError(f"camera must be {expected}, got {tuple(camera.shape)}")
