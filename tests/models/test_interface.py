@@ -64,6 +64,15 @@ def test_sequence_equals_loop_of_steps(name, kwargs):
         torch.testing.assert_close(sequence.aux_losses[key], value)
 
 
+def test_forward_dispatches_windows_and_steps():
+    model = make_model("roar", {}).eval()
+    window = random_inputs(2, S)
+    assert window.is_window and not window.at(0).is_window
+    with torch.no_grad():
+        torch.testing.assert_close(model(window).failure_probs, model.forward_sequence(window).failure_probs)
+        torch.testing.assert_close(model(window.at(0)).failure_probs, model.step(window.at(0)).failure_probs)
+
+
 @pytest.mark.parametrize("name, kwargs", config_params())
 def test_same_seed_same_outputs(name, kwargs):
     outputs = []

@@ -13,6 +13,7 @@ import torch
 from torch import Tensor, nn
 
 OCCLUSION_SENSORS = ("camera", "lidar")  # column order of occlusion labels
+STEP_DIMS = {"camera": 4, "path_image": 4, "lidar": 2, "planned_path": 3, "occlusion_labels": 2}
 
 
 def _map_tensors(values: dict, fn: Callable[[Tensor], Tensor]) -> dict:
@@ -48,6 +49,12 @@ class StepInputs:
 
     def _frames(self) -> dict:
         return {f.name: getattr(self, f.name) for f in fields(self) if f.name != "state"}
+
+    @property
+    def is_window(self) -> bool:
+        """True for (B, S, ...) inputs."""
+        name, value = next((n, v) for n, v in self._frames().items() if v is not None)
+        return value.dim() == STEP_DIMS[name] + 1
 
     def window_shape(self) -> tuple[int, int]:
         """(B, S) of a window."""
@@ -185,7 +192,8 @@ class StepModel(nn.Module):
         return outputs
 
     def forward(self, inputs: StepInputs) -> StepOutputs:
-        return self.step(inputs)
+        """``forward_sequence`` for a window, ``step`` otherwise (call ``model(inputs)`` under DDP)."""
+        return self.forward_sequence(inputs) if inputs.is_window else self.step(inputs)
 
     def forward_sequence(self, inputs: StepInputs) -> StepOutputs:
         """A (B, S, ...) window, state carried from step to step starting from inputs.state."""
