@@ -5,7 +5,7 @@ import dataclasses
 import pytest
 import torch
 
-from roar_lab.models import OCCLUSION_SENSORS, StepInputs, StepOutputs
+from roar_lab.models import OCCLUSION_SENSORS, StepInputs, StepOutputs, compute_loss
 
 from .conftest import CONFIGS, config_params, make_model, random_inputs
 
@@ -141,3 +141,28 @@ def test_declared_consumers_of_occlusion_labels():
     recurrent = {test_id for test_id, name, kwargs in CONFIGS if make_model(name, kwargs).is_recurrent}
     assert recurrent == {"roar", "roar-no_occlusion", "roar-fixed_occlusion", "roar-reset_state", "io_roar",
                          "io_roar-no_occlusion", "io_roar-fixed_occlusion", "graph_fusion"}
+
+
+@pytest.mark.parametrize("name, kwargs", config_params())
+def test_loss_reaches_every_trainable_parameter(name, kwargs):
+    model = make_model(name, kwargs).train()
+    window = random_inputs(2, 3)
+    outputs = model.forward_sequence(window)
+    compute_loss(outputs, torch.ones(2, 3, T), window.occlusion_labels)["loss"].backward()
+    unreached = [n for n, p in model.named_parameters() if p.requires_grad and p.grad is None]
+    assert unreached == []
+
+
+def test_a_few_optimiser_steps_lower_the_loss():
+    model = make_model("roar", {}).train()
+    window = random_inputs(4, 3)
+    failures = torch.randint(0, 2, (4, 3, T), generator=torch.Generator().manual_seed(0)).float()
+    optimizer = torch.optim.Adam([p for p in model.parameters() if p.requires_grad], lr=1e-3)
+    losses = []
+    for _ in range(30):
+        optimizer.zero_grad()
+        terms = compute_loss(model.forward_sequence(window), failures, window.occlusion_labels)
+        terms["loss"].backward()
+        optimizer.step()
+        losses.append(terms["anomaly"].item())  # the SVAE term of random scans has a high floor
+    assert losses[-1] < 0.5 * losses[0]
