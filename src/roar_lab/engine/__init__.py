@@ -1,0 +1,20 @@
+"""A Lightning-shaped training engine on plain torch: Module, DataModule, Trainer, callbacks.
+
+It knows nothing about the models it trains; see docs/engine.md.
+"""
+
+from .batches import move_to_device
+from .callbacks import Callback, EarlyStopping, MetricsLogger, ModelCheckpoint, ProgressBar
+from .checkpoint import CheckpointMismatchError, load_checkpoint, load_module_weights
+from .datamodule import DataModule
+from .distributed import DistributedSamplerWrapper
+from .module import Module
+from .seeding import seed_everything
+from .trainer import NonFiniteLossError, Trainer
+
+__all__ = [
+    "Callback", "CheckpointMismatchError", "DataModule", "DistributedSamplerWrapper",
+    "EarlyStopping", "MetricsLogger", "ModelCheckpoint", "Module", "NonFiniteLossError",
+    "ProgressBar", "Trainer", "load_checkpoint", "load_module_weights", "move_to_device",
+    "seed_everything",
+]

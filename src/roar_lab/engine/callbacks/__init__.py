@@ -1,0 +1,9 @@
+"""Callbacks with Lightning's hook names: checkpoints, early stopping, progress bar, metrics files."""
+
+from .base import Callback
+from .early_stopping import EarlyStopping
+from .metrics_logger import MetricsLogger
+from .model_checkpoint import ModelCheckpoint
+from .progress_bar import ProgressBar
+
+__all__ = ["Callback", "EarlyStopping", "MetricsLogger", "ModelCheckpoint", "ProgressBar"]

@@ -1,0 +1,67 @@
+"""``ModelCheckpoint``: ``last.ckpt`` after every epoch, ``best.ckpt`` when the monitor improves."""
+
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+
+from ..checkpoint import remove_stale_temporaries
+from .base import Callback
+from .monitor import check_mode, improves
+
+
+class ModelCheckpoint(Callback):
+    """Write checkpoints at the end of each training epoch (after its validation), atomically.
+
+    dirpath: folder of the files (default: ``<default_root_dir>/checkpoints``).
+    monitor: epoch metric that selects ``best.ckpt`` (e.g. "val/pr_auc"); None writes no best file.
+    mode: "max" or "min", the direction in which ``monitor`` improves.
+    save_last: write ``last.ckpt`` every epoch (resuming reads it).
+    The Trainer runs ModelCheckpoint after the other callbacks so the states it saves are current.
+    """
+
+    def __init__(self, dirpath: str | Path | None = None, monitor: str | None = None,
+                 mode: str = "max", save_last: bool = True) -> None:
+        self.dirpath = Path(dirpath) if dirpath is not None else None
+        self.monitor = monitor
+        self.mode = check_mode(mode)
+        self.save_last = save_last
+        self.best_score: float | None = None
+        self.best_epoch: int | None = None
+
+    @property
+    def state_key(self) -> str:
+        return f"ModelCheckpoint{{monitor={self.monitor!r}, mode={self.mode!r}}}"
+
+    def directory(self, trainer) -> Path:
+        return self.dirpath if self.dirpath is not None else trainer.default_root_dir / "checkpoints"
+
+    def best_model_path(self, trainer) -> Path | None:
+        return self.directory(trainer) / "best.ckpt" if self.best_score is not None else None
+
+    def state_dict(self) -> dict:
+        return {"best_score": self.best_score, "best_epoch": self.best_epoch}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.best_score = state["best_score"]
+        self.best_epoch = state["best_epoch"]
+
+    def on_fit_start(self, trainer, module) -> None:
+        if trainer.is_global_zero and self.directory(trainer).is_dir():
+            remove_stale_temporaries(self.directory(trainer))
+
+    def on_train_epoch_end(self, trainer, module) -> None:
+        paths = []
+        value = trainer.epoch_metrics.get(self.monitor) if self.monitor else None
+        if improves(value, self.best_score, self.mode):
+            self.best_score, self.best_epoch = value, trainer.current_epoch
+            paths.append(self.directory(trainer) / "best.ckpt")
+        if self.save_last:
+            paths.append(self.directory(trainer) / "last.ckpt")
+        if paths:
+            trainer.save_checkpoint(*paths)
+
+    def on_fit_end(self, trainer, module) -> None:
+        if self.monitor and self.best_score is None:
+            warnings.warn(f"ModelCheckpoint: {self.monitor!r} was never logged as an epoch metric, "
+                          "so no best.ckpt was written", stacklevel=2)

@@ -1,0 +1,152 @@
+"""Checkpoint files: plain dicts of tensors and Python values, written atomically, loaded safely.
+
+A checkpoint holds::
+
+    format        "roar_lab.engine/1"
+    module_class  "package.module.ClassName" of the trained Module
+    hparams       the module's ``hparams`` (plain dict)
+    state_dict    model weights
+    optimizer     optimiser state
+    lr_scheduler  scheduler state or None
+    grad_scaler   fp16 GradScaler state or None
+    epoch         epochs completed (training resumes at this epoch)
+    global_step   optimiser steps taken
+    should_stop   whether a callback had stopped the run
+    callbacks     {callback.state_key: callback.state_dict()}
+    rng           one dict of RNG states per rank (torch, cuda, numpy, python)
+
+It contains no pickled objects, so ``torch.load(path, weights_only=True)`` reads it and a checkpoint
+cannot run code.
+"""
+
+from __future__ import annotations
+
+import io
+import os
+from pathlib import Path
+from typing import Any
+
+import torch
+from torch import nn
+
+FORMAT = "roar_lab.engine/1"
+_ABSENT = object()
+_PLAIN_TYPES = (str, int, float, bool, type(None), torch.Tensor, torch.dtype, torch.device,
+                torch.Size)
+
+
+class CheckpointMismatchError(ValueError):
+    """A checkpoint does not fit the model or configuration it is loaded into."""
+
+
+def class_path(obj: Any) -> str:
+    return f"{type(obj).__module__}.{type(obj).__qualname__}"
+
+
+def check_plain(value: Any, where: str = "checkpoint") -> None:
+    """Raise TypeError naming the first value that is not a tensor or plain Python type."""
+    if isinstance(value, dict):
+        for key, item in value.items():
+            if not isinstance(key, (str, int)):
+                raise TypeError(f"{where} has a key of type {type(key).__name__}: {key!r}")
+            check_plain(item, f"{where}[{key!r}]")
+    elif isinstance(value, (list, tuple)):
+        for index, item in enumerate(value):
+            check_plain(item, f"{where}[{index}]")
+    elif not isinstance(value, _PLAIN_TYPES):
+        raise TypeError(f"{where} is a {type(value).__name__}; checkpoints hold only tensors and "
+                        "plain Python values")
+
+
+def serialize(checkpoint: dict) -> bytes:
+    """The bytes of a checkpoint file, after checking it holds only plain values."""
+    check_plain(checkpoint)
+    buffer = io.BytesIO()
+    torch.save(checkpoint, buffer)
+    return buffer.getvalue()
+
+
+def write_atomic(data: bytes, path: str | Path) -> None:
+    """Write ``data`` to a temporary file beside ``path``, sync it, then rename it over ``path``."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        with open(temporary, "wb") as file:
+            file.write(data)
+            file.flush()
+            os.fsync(file.fileno())
+        os.replace(temporary, path)
+    finally:
+        temporary.unlink(missing_ok=True)
+
+
+def remove_stale_temporaries(directory: str | Path) -> None:
+    """Delete temporary files left in ``directory`` by a killed writer."""
+    for temporary in Path(directory).glob(".*.tmp"):
+        temporary.unlink(missing_ok=True)
+
+
+def load_checkpoint(path: str | Path, map_location: str | torch.device = "cpu") -> dict:
+    """Read a checkpoint with ``torch.load(weights_only=True)``; only this engine's format is accepted."""
+    checkpoint = torch.load(path, map_location=map_location, weights_only=True)
+    if not isinstance(checkpoint, dict) or checkpoint.get("format") != FORMAT:
+        raise CheckpointMismatchError(f"{path} is not a {FORMAT} checkpoint")
+    return checkpoint
+
+
+def load_module_weights(module: nn.Module, checkpoint: dict, source: str = "checkpoint") -> None:
+    """Load the checkpoint's weights into ``module`` after checking they and its hparams match.
+
+    Raises CheckpointMismatchError listing missing and unexpected keys, shape mismatches and
+    differing hparams (the module class is named too when it differs).
+    """
+    problems = weight_differences(module.state_dict(), checkpoint["state_dict"])
+    problems += hparam_differences(checkpoint.get("hparams", {}), getattr(module, "hparams", {}))
+    if problems:
+        if checkpoint.get("module_class") != class_path(module):
+            problems.append(f"module class: checkpoint {checkpoint.get('module_class')}, "
+                            f"model {class_path(module)}")
+        raise CheckpointMismatchError(f"{source} does not fit the model:\n  " + "\n  ".join(problems))
+    module.load_state_dict(checkpoint["state_dict"])
+
+
+def weight_differences(expected: dict, saved: dict) -> list[str]:
+    """Missing keys, unexpected keys and shape mismatches between a model's and saved weights."""
+    problems = []
+    missing = [key for key in expected if key not in saved]
+    unexpected = [key for key in saved if key not in expected]
+    if missing:
+        problems.append(f"missing keys ({len(missing)}): {_listing(missing)}")
+    if unexpected:
+        problems.append(f"unexpected keys ({len(unexpected)}): {_listing(unexpected)}")
+    for key, tensor in expected.items():
+        if key in saved and tuple(saved[key].shape) != tuple(tensor.shape):
+            problems.append(f"shape mismatch for {key}: checkpoint {tuple(saved[key].shape)}, "
+                            f"model {tuple(tensor.shape)}")
+    return problems
+
+
+def hparam_differences(saved: dict, current: dict) -> list[str]:
+    """One line per hyper-parameter (dotted path) whose saved and current values differ."""
+    saved_flat, current_flat = _flatten(saved), _flatten(current)
+    return [f"hparam {key}: checkpoint {saved_flat.get(key, '<absent>')!r}, "
+            f"model {current_flat.get(key, '<absent>')!r}"
+            for key in sorted(saved_flat.keys() | current_flat.keys(), key=str)
+            if saved_flat.get(key, _ABSENT) != current_flat.get(key, _ABSENT)]
+
+
+
+def _flatten(values: dict, prefix: str = "") -> dict:
+    flat = {}
+    for key, value in values.items():
+        if isinstance(value, dict):
+            flat.update(_flatten(value, f"{prefix}{key}."))
+        else:
+            flat[f"{prefix}{key}"] = value
+    return flat
+
+
+def _listing(keys: list[str], shown: int = 10) -> str:
+    more = f", ... ({len(keys) - shown} more)" if len(keys) > shown else ""
+    return ", ".join(keys[:shown]) + more

@@ -1,0 +1,497 @@
+"""``Trainer``: fits, validates, tests and predicts with any :class:`Module` and :class:`DataModule`."""
+
+from __future__ import annotations
+
+import warnings
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any, Iterator
+
+import torch
+from torch.utils.data import DataLoader
+
+from . import distributed
+from .batches import move_to_device
+from .callbacks import Callback, MetricsLogger, ModelCheckpoint, ProgressBar
+from .checkpoint import FORMAT, class_path, load_checkpoint, load_module_weights, serialize, write_atomic
+from .datamodule import DataModule
+from .dataloaders import batch_limit, epoch_loader, limited, set_epoch
+from .devices import select_device
+from .metrics import StageMetrics, as_float
+from .module import Module
+from .optimization import Optimization
+from .precision import Precision
+from .seeding import (capture_rng_states, configure_determinism, preserved_rng_states,
+                      restore_rng_states, seed_everything)
+
+
+class NonFiniteLossError(RuntimeError):
+    """A training step produced a NaN or infinite loss."""
+
+
+class Trainer:
+    """Runs a Module's steps over a DataModule's loaders, with callbacks, checkpoints and DDP.
+
+    max_epochs / max_steps: training ends at whichever comes first (None: no limit; not both).
+    accelerator: "auto" (CUDA when available), "cpu" or "cuda".
+    precision: "32", "bf16-mixed" or "16-mixed" (autocast on CUDA, fp16 with a GradScaler;
+        ignored on CPU with a warning).
+    gradient_clip_val: clip the gradients' total 2-norm to this value (None: no clipping).
+    callbacks: extra callbacks; a ProgressBar (if enable_progress_bar), a MetricsLogger and a
+        ModelCheckpoint (last.ckpt only) are added when none of that kind is given.
+    default_root_dir: the run folder (checkpoints/, metrics.jsonl, metrics.csv).
+    seed: seeds torch, numpy and random (rank r uses seed + r) and, with the epoch, the training
+        order and the loader workers.
+    deterministic: ask torch for deterministic kernels.
+    log_every_n_steps: how often step values reach the loggers.
+    check_val_every_n_epoch: validate after every n-th training epoch.
+    limit_train_batches / limit_val_batches: an int (batches) or a float (fraction) per epoch.
+    resume: continue from ``<checkpoint dir>/last.ckpt`` when it exists.
+    find_unused_parameters: passed to DistributedDataParallel (for models whose step leaves some
+        trainable parameters unused).
+    """
+
+    def __init__(self, max_epochs: int | None = 1, max_steps: int | None = None,
+                 accelerator: str = "auto", precision: str = "32",
+                 gradient_clip_val: float | None = None, callbacks: list[Callback] | None = None,
+                 default_root_dir: str | Path = ".", seed: int = 0, deterministic: bool = True,
+                 log_every_n_steps: int = 50, check_val_every_n_epoch: int = 1,
+                 limit_train_batches: int | float = 1.0, limit_val_batches: int | float = 1.0,
+                 resume: bool = False, enable_progress_bar: bool = True,
+                 find_unused_parameters: bool = False) -> None:
+        if max_epochs is None and max_steps is None:
+            raise ValueError("set max_epochs or max_steps")
+        _check_at_least_one(log_every_n_steps=log_every_n_steps,
+                            check_val_every_n_epoch=check_val_every_n_epoch)
+        _check_limit("limit_train_batches", limit_train_batches)
+        _check_limit("limit_val_batches", limit_val_batches)
+        self.max_epochs = max_epochs
+        self.max_steps = max_steps
+        self.gradient_clip_val = gradient_clip_val
+        self.default_root_dir = Path(default_root_dir)
+        self.seed = seed
+        self.deterministic = deterministic
+        self.log_every_n_steps = log_every_n_steps
+        self.check_val_every_n_epoch = check_val_every_n_epoch
+        self.limit_train_batches = limit_train_batches
+        self.limit_val_batches = limit_val_batches
+        self.resume = resume
+        self.find_unused_parameters = find_unused_parameters
+        self.env = distributed.DistributedEnv.from_environ()
+        self.device = select_device(accelerator, self.env.local_rank)
+        self.precision = Precision(precision, self.device)
+        self.callbacks = _with_default_callbacks(callbacks, enable_progress_bar)
+
+        self.module: Module | None = None
+        self.stage: str | None = None
+        self.current_epoch = 0
+        self.global_step = 0
+        self.should_stop = False
+        self.callback_metrics: dict[str, float] = {}
+        self.progress_bar_metrics: dict[str, float] = {}
+        self.epoch_metrics: dict[str, float] = {}
+        self.step_metrics: dict[str, float] = {}
+        self.num_train_batches: int | None = None
+        self.num_eval_batches: int | None = None
+        self.batch_sample_count = 0
+        self._epochs_completed = 0
+        self._optimization: Optimization | None = None
+        self._training_model = None
+        self._logging_stage: str | None = None
+        self._stage_metrics: StageMetrics | None = None
+        self._batch: Any = None
+        self._batch_size: int | None = None
+        self._logged_batch_size: int | None = None
+
+    # Where the run stands.
+
+    @property
+    def is_global_zero(self) -> bool:
+        return self.env.rank == 0
+
+    @property
+    def global_rank(self) -> int:
+        return self.env.rank
+
+    @property
+    def world_size(self) -> int:
+        return self.env.world_size
+
+    @property
+    def checkpoint_callback(self) -> ModelCheckpoint | None:
+        return next((c for c in self.callbacks if isinstance(c, ModelCheckpoint)), None)
+
+    @property
+    def checkpoint_dir(self) -> Path:
+        """Where ``last.ckpt`` and ``best.ckpt`` live (the first ModelCheckpoint's folder)."""
+        callback = self.checkpoint_callback
+        return callback.directory(self) if callback else self.default_root_dir / "checkpoints"
+
+    # Entry points.
+
+    def fit(self, module: Module, datamodule: DataModule) -> None:
+        """Train ``module`` on ``datamodule``'s train split, validating on its val split."""
+        self._start(module, datamodule, "fit")
+        train_loader = self._train_loader(datamodule)
+        val_loader = self._fit_val_loader(datamodule)
+        self._optimization = Optimization.from_configured(module.configure_optimizers())
+        rng_states = self._load_last_checkpoint() if self.resume else None
+        self._training_model = self._make_training_model()
+        with self._reporting_exceptions():
+            self._hook("on_fit_start")
+            if rng_states is not None:
+                self._restore_rng(rng_states)
+            while not self._training_done():
+                self._train_epoch(train_loader, val_loader)
+            self._hook("on_fit_end")
+        self.stage = None
+
+    def validate(self, module: Module, datamodule: DataModule,
+                 ckpt_path: str | Path | None = None) -> dict[str, float]:
+        """Validation epoch metrics, with the module's weights or those of ``ckpt_path``."""
+        loader = self._start_evaluation(module, datamodule, "validate", ckpt_path)
+        with self._reporting_exceptions():
+            return self._evaluate("validation", loader, self.limit_val_batches)[0]
+
+    def test(self, module: Module, datamodule: DataModule,
+             ckpt_path: str | Path | None = None) -> dict[str, float]:
+        """Test epoch metrics ({name: value} of what the module logged), optionally from a checkpoint.
+
+        ``ckpt_path`` is None (current weights), "best", "last" or a file path.
+        """
+        loader = self._start_evaluation(module, datamodule, "test", ckpt_path)
+        with self._reporting_exceptions():
+            return self._evaluate("test", loader, 1.0)[0]
+
+    def predict(self, module: Module, datamodule: DataModule,
+                ckpt_path: str | Path | None = None) -> list:
+        """Every batch's ``predict_step`` output, in order."""
+        loader = self._start_evaluation(module, datamodule, "predict", ckpt_path)
+        with self._reporting_exceptions():
+            return self._evaluate("predict", loader, 1.0)[1]
+
+    # Checkpoints.
+
+    def checkpoint_state(self) -> dict:
+        """The run's state as a checkpoint dict (a collective call under DDP: every rank calls it).
+
+        Checkpoints mark epoch boundaries: ``epoch`` counts completed epochs.
+        """
+        module = self.module
+        return {"format": FORMAT, "module_class": class_path(module),
+                "hparams": dict(module.hparams), "state_dict": module.state_dict(),
+                **self._optimization.state_dict(), "grad_scaler": self.precision.state_dict(),
+                "epoch": self._epochs_completed, "global_step": self.global_step,
+                "should_stop": self.should_stop,
+                "callbacks": {c.state_key: c.state_dict() for c in self.callbacks if c.state_dict()},
+                "rng": distributed.all_gather_objects(capture_rng_states())}
+
+    def save_checkpoint(self, *paths: str | Path) -> None:
+        """Write the checkpoint to every path, atomically, on rank 0 (every rank must call it)."""
+        state = self.checkpoint_state()
+        if self.is_global_zero:
+            data = serialize(state)
+            for path in paths:
+                write_atomic(data, path)
+
+    def _load_last_checkpoint(self) -> list | None:
+        """Restore weights, optimiser, scheduler, scaler, counters and callbacks from last.ckpt.
+
+        Returns the per-rank RNG states, restored later, just before the first epoch.
+        """
+        path = self.checkpoint_dir / "last.ckpt"
+        if not path.is_file():
+            warnings.warn(f"resume=True but {path} does not exist: training from the start",
+                          stacklevel=3)
+            return None
+        checkpoint = load_checkpoint(path)
+        load_module_weights(self.module, checkpoint, source=str(path))
+        self._optimization.load_state_dict(checkpoint)
+        self.precision.load_state_dict(checkpoint["grad_scaler"])
+        self.current_epoch = self._epochs_completed = checkpoint["epoch"]
+        self.global_step = checkpoint["global_step"]
+        self.should_stop = checkpoint["should_stop"]
+        for callback in self.callbacks:
+            if callback.state_key in checkpoint["callbacks"]:
+                callback.load_state_dict(checkpoint["callbacks"][callback.state_key])
+        return checkpoint["rng"]
+
+    def _restore_rng(self, rng_states: list) -> None:
+        if len(rng_states) == self.world_size:
+            restore_rng_states(rng_states[self.global_rank])
+        else:
+            warnings.warn(f"the checkpoint holds RNG states of {len(rng_states)} ranks and this run "
+                          f"has {self.world_size}: RNG states are not restored", stacklevel=3)
+
+    def _load_weights(self, ckpt_path: str | Path) -> None:
+        if ckpt_path in ("best", "last"):
+            path = self.checkpoint_dir / f"{ckpt_path}.ckpt"
+        else:
+            path = Path(ckpt_path)
+        distributed.barrier()
+        if not path.is_file():
+            raise FileNotFoundError(f"no checkpoint at {path}")
+        load_module_weights(self.module, load_checkpoint(path), source=str(path))
+
+    # Set-up.
+
+    def _start(self, module: Module, datamodule: DataModule, stage: str) -> None:
+        if not isinstance(module, Module):
+            raise TypeError(f"Trainer needs a roar_lab.engine.Module, got {type(module).__name__}")
+        if self.device.type == "cuda":
+            torch.cuda.set_device(self.device)
+        distributed.init_process_group(self.env, self.device)
+        configure_determinism(self.deterministic)
+        seed_everything(self.seed + self.global_rank)
+        self.module = module.to(self.device)
+        module._trainer = self
+        self.stage = stage
+        self.epoch_metrics = {}
+        datamodule.setup(stage)
+
+    def _start_evaluation(self, module: Module, datamodule: DataModule, stage: str,
+                          ckpt_path: str | Path | None) -> DataLoader:
+        self._start(module, datamodule, stage)
+        if ckpt_path is not None:
+            self._load_weights(ckpt_path)
+        split = "val" if stage == "validate" else stage
+        loader = getattr(datamodule, f"{split}_dataloader")()
+        if loader is None:
+            raise ValueError(f"{type(datamodule).__name__}.{split}_dataloader() returned None: "
+                             f"nothing to {stage}")
+        return self._eval_loader(loader)
+
+    def _train_loader(self, datamodule: DataModule) -> DataLoader:
+        loader = datamodule.train_dataloader()
+        if loader is None:
+            raise ValueError(f"{type(datamodule).__name__}.train_dataloader() returned None")
+        return epoch_loader(loader, self.seed, self.global_rank, self.world_size, pad=True)
+
+    def _fit_val_loader(self, datamodule: DataModule) -> DataLoader | None:
+        loader = datamodule.val_dataloader()
+        if loader is not None and not _overrides(self.module, "validation_step"):
+            warnings.warn(f"{type(self.module).__name__} has no validation_step: validation is "
+                          "skipped", stacklevel=3)
+            return None
+        return None if loader is None else self._eval_loader(loader)
+
+    def _eval_loader(self, loader: DataLoader) -> DataLoader:
+        if self.module.sharded_evaluation and self.env.is_distributed:
+            return epoch_loader(loader, self.seed, self.global_rank, self.world_size, pad=False)
+        return loader
+
+    def _make_training_model(self):
+        if not self.env.is_distributed:
+            return self.module.training_step
+        return distributed.wrap_training_step(self.module, self.device, self.find_unused_parameters)
+
+    # Training.
+
+    def _training_done(self) -> bool:
+        out_of_epochs = self.max_epochs is not None and self.current_epoch >= self.max_epochs
+        return self.should_stop or out_of_epochs or self._out_of_steps()
+
+    def _out_of_steps(self) -> bool:
+        return self.max_steps is not None and self.global_step >= self.max_steps
+
+    def _train_epoch(self, train_loader: DataLoader, val_loader: DataLoader | None) -> None:
+        set_epoch(train_loader, self.seed, self.current_epoch, self.global_rank)
+        self.num_train_batches = batch_limit(train_loader, self.limit_train_batches)
+        self.epoch_metrics = {}
+        self.module.train()
+        with self._logging_into("train") as train_metrics:
+            self._hook("on_train_epoch_start")
+            for batch_idx, batch in enumerate(limited(train_loader, self.num_train_batches)):
+                self._train_batch(batch, batch_idx)
+                if self.should_stop or self._out_of_steps():
+                    break
+        self._epochs_completed = self.current_epoch + 1
+        if val_loader is not None and self._epochs_completed % self.check_val_every_n_epoch == 0:
+            self._validate_during_fit(val_loader)
+        with self._logging_into("train", train_metrics):
+            self.module.on_train_epoch_end()
+            self._finish_epoch_metrics(train_metrics, reduce_across_ranks=True)
+        self._optimization.step_scheduler("epoch", self.callback_metrics)
+        self._callback_hook("on_train_epoch_end")
+        self.current_epoch += 1
+
+    def _train_batch(self, batch: Any, batch_idx: int) -> None:
+        batch = move_to_device(batch, self.device)
+        self.step_metrics = {}
+        with self._in_batch(batch):
+            self._hook("on_train_batch_start", batch, batch_idx)
+            with self.precision.autocast():
+                output = self._training_model(batch, batch_idx)
+            loss = _loss_of(output)
+            self._check_finite(loss, batch_idx)
+            optimizer = self._optimization.optimizer
+            optimizer.zero_grad(set_to_none=True)
+            self.precision.backward(loss)
+            self.precision.optimizer_step(optimizer, self.module.parameters(),
+                                          self.gradient_clip_val)
+            self.global_step += 1
+            self._optimization.step_scheduler("step", self.callback_metrics)
+            self.batch_sample_count = self._logged_batch_size or self._module_batch_size()
+            self._hook("on_train_batch_end", _detached(output, loss), batch, batch_idx)
+
+    def _check_finite(self, loss: torch.Tensor, batch_idx: int) -> None:
+        finite = bool(torch.isfinite(loss.detach()))
+        if distributed.all_ranks_true(finite, self.device):
+            return
+        value = f"loss is {loss.item()}" if not finite else "the loss of another rank is not finite"
+        raise NonFiniteLossError(f"{value} at epoch {self.current_epoch}, batch {batch_idx} "
+                                 f"(global step {self.global_step}): stopping the run")
+
+    def _validate_during_fit(self, val_loader: DataLoader) -> None:
+        """Validate without touching the training run's RNG streams, then return to training."""
+        distributed.broadcast_buffers(self.module)
+        with preserved_rng_states():
+            self._evaluate("validation", val_loader, self.limit_val_batches)
+        self.module.train()
+
+    # Evaluation.
+
+    def _evaluate(self, stage: str, loader: DataLoader, limit: int | float) -> tuple[dict, list]:
+        """Run ``<stage>_step`` over ``loader`` in eval mode without gradients.
+
+        Returns the stage's epoch metrics and (for predict) the step outputs.
+        """
+        self.module.eval()
+        self.num_eval_batches = batch_limit(loader, limit)
+        step = getattr(self.module, f"{stage}_step")
+        outputs = []
+        with torch.no_grad(), self._logging_into(stage) as stage_metrics:
+            self._hook(f"on_{stage}_epoch_start")
+            for batch_idx, batch in enumerate(limited(loader, self.num_eval_batches)):
+                batch = move_to_device(batch, self.device)
+                with self._in_batch(batch):
+                    with self.precision.autocast():
+                        output = step(batch, batch_idx)
+                    if stage == "predict":
+                        outputs.append(output)
+                    self._hook(f"on_{stage}_batch_end", output, batch, batch_idx)
+            getattr(self.module, f"on_{stage}_epoch_end")()
+            sharded = self.module.sharded_evaluation
+            metrics = self._finish_epoch_metrics(stage_metrics, reduce_across_ranks=sharded)
+            self._callback_hook(f"on_{stage}_epoch_end")
+        return metrics, outputs
+
+    # Logging.
+
+    def _log_from_module(self, name: str, value: Any, on_step: bool, on_epoch: bool,
+                         prog_bar: bool, batch_size: int | None) -> None:
+        """Record a value a module logs (see :meth:`Module.log`)."""
+        if self._stage_metrics is None:
+            raise RuntimeError(f"log({name!r}) is only possible in steps and in epoch and batch "
+                               "hooks")
+        value = as_float(name, value)
+        in_batch = self._batch is not None
+        if batch_size is not None and in_batch:
+            self._logged_batch_size = batch_size
+        weight = batch_size if batch_size is not None else (
+            self._module_batch_size() if in_batch else 1)
+        step_name = self._stage_metrics.add(name, value, weight, on_step, on_epoch, prog_bar,
+                                            in_batch)
+        if step_name is None:
+            return
+        self.callback_metrics[step_name] = value
+        if self._logging_stage == "train":
+            self.step_metrics[step_name] = value
+        if prog_bar:
+            self.progress_bar_metrics[step_name] = value
+
+    def _finish_epoch_metrics(self, stage_metrics: StageMetrics,
+                              reduce_across_ranks: bool) -> dict[str, float]:
+        means = stage_metrics.epoch_means(reduce_across_ranks and distributed.is_active())
+        self.epoch_metrics.update(means)
+        self.callback_metrics.update(means)
+        self.progress_bar_metrics.update(
+            {name: value for name, value in means.items() if name in stage_metrics.prog_bar_names})
+        return means
+
+    @contextmanager
+    def _logging_into(self, stage: str, stage_metrics: StageMetrics | None = None
+                      ) -> Iterator[StageMetrics]:
+        """Direct ``self.log`` calls to ``stage_metrics`` (a new one by default) for a block."""
+        outer = self._logging_stage, self._stage_metrics
+        self._logging_stage = stage
+        self._stage_metrics = stage_metrics if stage_metrics is not None else StageMetrics()
+        try:
+            yield self._stage_metrics
+        finally:
+            self._logging_stage, self._stage_metrics = outer
+
+    @contextmanager
+    def _in_batch(self, batch: Any) -> Iterator[None]:
+        self._batch, self._batch_size, self._logged_batch_size = batch, None, None
+        try:
+            yield
+        finally:
+            self._batch = None
+
+    def _module_batch_size(self) -> int:
+        if self._batch_size is None:
+            self._batch_size = self.module.batch_size_of(self._batch)
+        return self._batch_size
+
+    # Hooks.
+
+    def _hook(self, name: str, *args: Any) -> None:
+        """The module's hook ``name``, then every callback's."""
+        getattr(self.module, name)(*args)
+        self._callback_hook(name, *args)
+
+    def _callback_hook(self, name: str, *args: Any) -> None:
+        for callback in self.callbacks:
+            getattr(callback, name)(self, self.module, *args)
+
+    @contextmanager
+    def _reporting_exceptions(self) -> Iterator[None]:
+        try:
+            yield
+        except BaseException as error:
+            self._callback_hook("on_exception", error)
+            raise
+
+
+def _loss_of(output: Any) -> torch.Tensor:
+    loss = output.get("loss") if isinstance(output, dict) else output
+    if not isinstance(loss, torch.Tensor) or loss.numel() != 1:
+        raise TypeError("training_step must return a scalar loss tensor or a dict with a scalar "
+                        f"'loss', got {type(output).__name__}")
+    return loss.reshape(())
+
+
+def _detached(output: Any, loss: torch.Tensor) -> dict:
+    """The step's outputs for callbacks: a dict with the detached loss under "loss"."""
+    extra = output if isinstance(output, dict) else {}
+    return {**{key: value.detach() if isinstance(value, torch.Tensor) else value
+               for key, value in extra.items()}, "loss": loss.detach()}
+
+
+def _overrides(module: Module, method: str) -> bool:
+    return getattr(type(module), method) is not getattr(Module, method)
+
+
+def _with_default_callbacks(callbacks: list[Callback] | None,
+                            enable_progress_bar: bool) -> list[Callback]:
+    """The given callbacks plus the default ones missing, ModelCheckpoints moved last."""
+    callbacks = list(callbacks or [])
+    defaults = [(MetricsLogger, True), (ModelCheckpoint, True), (ProgressBar, enable_progress_bar)]
+    for kind, wanted in defaults:
+        if wanted and not any(isinstance(callback, kind) for callback in callbacks):
+            callbacks.append(kind())
+    return sorted(callbacks, key=lambda callback: isinstance(callback, ModelCheckpoint))
+
+
+def _check_at_least_one(**values: int) -> None:
+    for name, value in values.items():
+        if not isinstance(value, int) or value < 1:
+            raise ValueError(f"{name} must be an int >= 1, got {value!r}")
+
+
+def _check_limit(name: str, limit: int | float) -> None:
+    valid_int = isinstance(limit, int) and not isinstance(limit, bool) and limit >= 0
+    valid_fraction = isinstance(limit, float) and 0.0 <= limit <= 1.0
+    if not (valid_int or valid_fraction):
+        raise ValueError(f"{name} must be an int >= 0 or a float in [0, 1], got {limit!r}")
