@@ -1,0 +1,62 @@
+"""python -m data_tools.simulate --preset tiny --seed 0 --format rosbag1 --out logs/"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from .generate import FORMATS, OutputConflict, generate
+from .presets import PRESETS
+
+
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(
+        prog="python -m data_tools.simulate",
+        description="Simulate TerraSentia-like raw logs (corn rows, failures, occlusions) with "
+                    "ground-truth sidecars.")
+    parser.add_argument("--preset", choices=sorted(PRESETS), default="tiny",
+                        help="size and label rates (see data_tools/simulate/presets.py)")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--format", choices=FORMATS, default="rosbag1",
+                        help="rosbag1: one bag per row pass under OUT/train and OUT/test; "
+                             "paad: OUT/train_set and OUT/test_set in the PAAD release layout")
+    parser.add_argument("--out", type=Path, required=True, help="output folder")
+    parser.add_argument("--overwrite", action="store_true",
+                        help="replace what an earlier run wrote to OUT (without it, a run with the "
+                             "same settings resumes and one with other settings is refused)")
+    parser.add_argument("--jobs", type=int, default=None,
+                        help="processes (default: one per CPU core)")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    return parser.parse_args(argv)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    try:
+        manifest = generate(args.preset, args.seed, args.format, args.out,
+                            overwrite=args.overwrite, jobs=args.jobs, progress=not args.quiet)
+    except OutputConflict as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    print(summary_text(manifest))
+    return 0
+
+
+def summary_text(manifest: dict) -> str:
+    """Per split: frames, failures and anomalous fraction as written."""
+    splits: dict[str, dict] = {}
+    for name, unit in manifest["units"].items():
+        split = splits.setdefault(unit["split"], {"frames": 0, "failures": 0, "anomalous": 0})
+        for key in split:
+            split[key] += unit[key]
+    lines = [f"{manifest['preset']} seed {manifest['seed']} ({manifest['format']}):"]
+    for split, totals in sorted(splits.items(), reverse=True):
+        share = totals["anomalous"] / max(totals["frames"], 1)
+        lines.append(f"  {split}: {totals['frames']} frames, {totals['failures']} failures, "
+                     f"{share:.1%} anomalous")
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

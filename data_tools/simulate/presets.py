@@ -1,0 +1,93 @@
+"""Preset table: how many fields, rows and frames each split has, and the label rates it aims for.
+
+A split is a set of fields (days); each field is driven row by row, one log per row. Train and test
+never share a field: their seeds are derived from different split names.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+# Robot speed and logging rate (facts.md: 0.6 m/s reference, logged at 3 Hz).
+REFERENCE_SPEED_M_S = 0.6
+LOG_RATE_HZ = 3.0
+HORIZON = 10  # T, failure-label horizon in frames (paper: T = 10)
+# Autonomous frames per metre of row, measured on the simulator (slow-downs near obstacles and the
+# distance skipped at each reset make it a little more than 1 / 0.2 m); used to size rows so that a
+# split gets about its target number of frames.
+FRAMES_PER_METRE = 5.06
+
+
+@dataclass(frozen=True)
+class SplitSpec:
+    name: str
+    fields: int
+    rows_per_field: int
+    frames: int  # target number of autonomous frames (samples) in the split
+    anomaly_fraction: float  # target fraction of samples with any positive failure label
+    hazard_scale: float  # multiplies the hazard densities of world.HAZARDS (calibrated to the target)
+
+    @property
+    def rows(self) -> int:
+        return self.fields * self.rows_per_field
+
+    @property
+    def row_length_m(self) -> float:
+        return self.frames / self.rows / FRAMES_PER_METRE
+
+
+@dataclass(frozen=True)
+class Preset:
+    name: str
+    description: str
+    splits: tuple[SplitSpec, ...]
+
+    @property
+    def frames(self) -> int:
+        return sum(split.frames for split in self.splits)
+
+
+PRESETS: dict[str, Preset] = {
+    preset.name: preset
+    for preset in (
+        Preset(
+            "tiny",
+            "a few hundred frames for tests and CI (denser hazards so that a few failures occur)",
+            (
+                SplitSpec("train", fields=1, rows_per_field=2, frames=220, anomaly_fraction=0.18,
+                          hazard_scale=3.0),
+                SplitSpec("test", fields=1, rows_per_field=1, frames=110, anomaly_fraction=0.18,
+                          hazard_scale=3.0),
+            ),
+        ),
+        Preset(
+            "demo",
+            "a few thousand frames with the paper's label rates",
+            (
+                SplitSpec("train", fields=2, rows_per_field=3, frames=2400, anomaly_fraction=0.0772,
+                          hazard_scale=1.0),
+                SplitSpec("test", fields=1, rows_per_field=2, frames=800, anomaly_fraction=0.1013,
+                          hazard_scale=1.33),
+            ),
+        ),
+        Preset(
+            "paper",
+            "the size and label rates of the paper's data set",
+            (
+                # Paper: 29,284 training samples, 2,262 anomalous (7.72 %); PAAD README: 5 days.
+                SplitSpec("train", fields=5, rows_per_field=8, frames=29_284,
+                          anomaly_fraction=0.0772, hazard_scale=1.0),
+                # Paper: 6,869 test samples, 696 anomalous (10.13 %); PAAD README: 2 other days.
+                SplitSpec("test", fields=2, rows_per_field=5, frames=6_869,
+                          anomaly_fraction=0.1013, hazard_scale=1.33),
+            ),
+        ),
+    )
+}
+
+
+def get_preset(name: str) -> Preset:
+    try:
+        return PRESETS[name]
+    except KeyError:
+        raise ValueError(f"unknown preset {name!r}; choose from {', '.join(PRESETS)}") from None

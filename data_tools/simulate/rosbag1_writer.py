@@ -1,0 +1,138 @@
+"""Write one log as a ROS 1 bag with the TerraSentia topics, plus its sidecars (docs/raw_logs.md).
+
+Per logged step the robot publishes a scan, an image, (while autonomous) the planner's poses and
+its nav mode, each stamped a few milliseconds before the step time with its own jitter, nav mode
+last. The converter's frame at the step time then finds this step's messages as the latest ones.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Iterable
+
+import numpy as np
+from rosbags.rosbag1 import Writer
+
+from data_tools.ros_types import (DEFAULT_TOPICS, DRIVE_MODE_AUTONOMOUS, DRIVE_MODE_MANUAL,
+                                  TOPIC_MSGTYPES, terrasentia_typestore)
+
+from . import lidar
+from .labels import anomalous_count
+from .output import publish, temp_path
+from .presets import HORIZON
+from .session import TRUTH_COLUMNS, Step
+
+# Milliseconds before the step time at which each topic's message is stamped (uniform ranges).
+TOPIC_OFFSETS_MS = {"scan": (20.0, 45.0), "image": (10.0, 35.0), "plan": (2.5, 9.0),
+                    "nav_mode": (0.0, 2.0)}
+TRANSPORT_MS = (0.3, 3.0)  # bag record time after the header stamp
+FRAME_IDS = {"image": "usb_cam", "scan": "laser", "plan": "base_link", "nav_mode": "base_link"}
+TRUTH_HEADER = "stamp_ns," + ",".join(TRUTH_COLUMNS)
+
+
+class BagMessages:
+    """Builds the ROS messages of one step."""
+
+    def __init__(self):
+        self.store = terrasentia_typestore()
+        self.types = self.store.types
+        self.seq = {key: 0 for key in DEFAULT_TOPICS}
+
+    def header(self, key: str, stamp_ns: int):
+        self.seq[key] += 1
+        stamp = self.types["builtin_interfaces/msg/Time"](sec=stamp_ns // 10**9,
+                                                          nanosec=stamp_ns % 10**9)
+        return self.types["std_msgs/msg/Header"](seq=self.seq[key], stamp=stamp,
+                                                 frame_id=FRAME_IDS[key])
+
+    def image(self, stamp_ns: int, jpeg: bytes):
+        return self.types[TOPIC_MSGTYPES["image"]](
+            header=self.header("image", stamp_ns), format="jpeg",
+            data=np.frombuffer(jpeg, dtype=np.uint8))
+
+    def scan(self, stamp_ns: int, ranges: np.ndarray):
+        return self.types[TOPIC_MSGTYPES["scan"]](
+            header=self.header("scan", stamp_ns),
+            angle_min=float(lidar.ANGLE_MIN), angle_max=float(lidar.ANGLE_MAX),
+            angle_increment=float(lidar.ANGLE_INCREMENT),
+            time_increment=lidar.SCAN_TIME_S / 1440, scan_time=lidar.SCAN_TIME_S,
+            range_min=lidar.RANGE_MIN_M, range_max=lidar.RANGE_MAX_M,
+            ranges=ranges.astype(np.float32), intensities=np.zeros(0, dtype=np.float32))
+
+    def plan(self, stamp_ns: int, poses: np.ndarray):
+        t = self.types
+        msgs = [t["geometry_msgs/msg/Pose"](
+            position=t["geometry_msgs/msg/Point"](x=float(x), y=float(y), z=0.0),
+            orientation=t["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=float(np.sin(yaw / 2)),
+                                                          w=float(np.cos(yaw / 2))))
+            for x, y, yaw in poses]
+        return t[TOPIC_MSGTYPES["plan"]](header=self.header("plan", stamp_ns), poses=msgs)
+
+    def nav_mode(self, stamp_ns: int, autonomous: bool):
+        mode = DRIVE_MODE_AUTONOMOUS if autonomous else DRIVE_MODE_MANUAL
+        return self.types[TOPIC_MSGTYPES["nav_mode"]](
+            header=self.header("nav_mode", stamp_ns), datalog_switch=1, drive_mode=mode,
+            robot_controller_selection=1)
+
+
+def write_log(folder: Path, name: str, meta: dict, steps: Iterable[Step],
+              rng: np.random.Generator) -> dict:
+    """Write NAME.bag, NAME.meta.json and NAME.truth.csv atomically; return a summary."""
+    bag, meta_path, truth_path = (folder / f"{name}{ext}"
+                                  for ext in (".bag", ".meta.json", ".truth.csv"))
+    tmp_bag, tmp_meta, tmp_truth = temp_path(bag), temp_path(meta_path), temp_path(truth_path)
+    messages = BagMessages()
+    truth_rows, run_causes, run_lengths, steps_written = [], {}, {}, 0
+    writer = Writer(tmp_bag)
+    writer.open()
+    try:
+        connections = {key: writer.add_connection(DEFAULT_TOPICS[key], TOPIC_MSGTYPES[key],
+                                                  typestore=messages.store)
+                       for key in DEFAULT_TOPICS}
+        for step in steps:
+            stamps = _write_step(writer, connections, messages, step, rng)
+            truth_rows.append((min(stamps), step))
+            steps_written += 1
+            if step.autonomous:
+                run_lengths[step.run] = run_lengths.get(step.run, 0) + 1
+            if step.failure:
+                run_causes[step.run] = step.failure
+    finally:
+        writer.close()
+    tmp_truth.write_text(_truth_csv(truth_rows, run_causes), encoding="utf-8")
+    tmp_meta.write_text(json.dumps(meta, indent=2, sort_keys=True) + "\n", encoding="utf-8")
+    publish([(tmp_truth, truth_path), (tmp_meta, meta_path), (tmp_bag, bag)])
+    runs = sorted(run_lengths)
+    return {"steps": steps_written, "frames": sum(run_lengths.values()),
+            "failures": len(run_causes),
+            "anomalous": anomalous_count([run_lengths[r] for r in runs],
+                                         [r in run_causes for r in runs], HORIZON)}
+
+
+def _write_step(writer, connections, messages: BagMessages, step: Step, rng) -> list[int]:
+    offsets = {key: rng.uniform(*span) for key, span in TOPIC_OFFSETS_MS.items()}
+    transport = rng.uniform(*TRANSPORT_MS, len(offsets))
+    stamp = {key: step.stamp_ns - int(round(ms * 1e6)) for key, ms in offsets.items()}
+    built = [("scan", messages.scan(stamp["scan"], step.ranges)),
+             ("image", messages.image(stamp["image"], step.jpeg))]
+    if step.plan is not None:
+        built.append(("plan", messages.plan(stamp["plan"], step.plan)))
+    built.append(("nav_mode", messages.nav_mode(stamp["nav_mode"], step.autonomous)))
+    records = []
+    for (key, msg), delay in zip(built, transport):
+        bag_time = stamp[key] + int(round(delay * 1e6))
+        records.append((bag_time, key, msg))
+    records.sort(key=lambda r: r[0])
+    for bag_time, key, msg in records:
+        data = messages.store.serialize_ros1(msg, TOPIC_MSGTYPES[key])
+        writer.write(connections[key], bag_time, data)
+    return [r[0] for r in records]
+
+
+def _truth_csv(rows: list[tuple[int, Step]], run_causes: dict[int, str]) -> str:
+    lines = [TRUTH_HEADER]
+    for stamp_ns, step in rows:
+        cause = run_causes.get(step.run, "") if step.autonomous else ""
+        lines.append(f"{stamp_ns},{step.truth.csv_fields(cause)}")
+    return "\n".join(lines) + "\n"

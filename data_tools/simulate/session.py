@@ -1,0 +1,210 @@
+"""One log: the robot drives one row pass, with take-overs, resets and new autonomous runs.
+
+Every logged step (3 Hz) the sensors are read at the robot's pose, the controller plans from the
+scan, and the physics advances to the next step. A run ends when the robot collides, drives into
+the stalks, leaves the row or gets stuck: that frame is the failure frame (still autonomous); a
+human then takes over (manual steps), carries the robot past the trouble and a new run starts.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass
+from typing import Iterator
+
+import numpy as np
+
+from . import lidar
+from .camera import Camera, CameraPose, Lighting, encode_jpeg
+from .controller import Controller
+from .occlusion import Occlusion, OcclusionEvents
+from .presets import LOG_RATE_HZ
+from .robot import (BODY_FRONT_M, CAMERA_HEIGHT_M, LIDAR_HEIGHT_M, LIDAR_X_M, Contact, Robot,
+                    RobotState)
+from .world import HAZARDS, LANE_HALF_WIDTH_M, ROW_SPACING_M, build_row, draw_field
+
+SPLIT_CODES = {"train": 1, "test": 2}
+START_X_M = 0.5
+END_BEYOND_ROW_M = 1.2  # the log stops once the robot is this far into the headland
+MANUAL_STEPS = (6, 18)  # take-over and reset, in logged steps
+STUCK_STEPS, STUCK_DISTANCE_M = 3, 0.08  # this little progress over 3 steps is stuck
+RESET_CLEARANCE_M = (0.7, 1.2)  # the robot is put down clear of hazards behind and ahead
+# Things that count as "an obstacle ahead" in the ground truth (pebbles do not).
+OBSTACLE_KINDS = [i for i, k in enumerate(HAZARDS) if k.name != "pebble"]
+# Logs start on a summer afternoon; field (day) d of a split is day d after its split's first day.
+EPOCH_NS = 1_626_789_600 * 10**9  # 2021-07-20 14:00 UTC
+SPLIT_FIRST_DAY = {"train": 0, "test": 10}
+ROW_SLOT_S = 1200
+
+
+@dataclass(frozen=True)
+class LogSpec:
+    split: str
+    field: int
+    row: int
+    seed: int
+    hazard_scale: float
+    length_m: float
+
+    @property
+    def name(self) -> str:
+        return f"{self.split}_field{self.field}_row{self.row:02d}"
+
+    @property
+    def start_ns(self) -> int:
+        day = SPLIT_FIRST_DAY[self.split] + self.field
+        return EPOCH_NS + day * 86_400 * 10**9 + self.row * ROW_SLOT_S * 10**9
+
+    def seed_sequence(self) -> np.random.SeedSequence:
+        return np.random.SeedSequence([self.seed, SPLIT_CODES[self.split], self.field, self.row])
+
+    def field_seed_sequence(self) -> np.random.SeedSequence:
+        return np.random.SeedSequence([self.seed, SPLIT_CODES[self.split], self.field])
+
+
+TRUTH_COLUMNS = ("camera_occluded", "lidar_occluded", "obstacle_distance_m", "failure_cause",
+                 "heading_rad", "distance_ratio")  # docs/raw_logs.md
+
+
+@dataclass(frozen=True)
+class Truth:
+    camera_occluded: bool
+    lidar_occluded: bool
+    obstacle_distance_m: float  # along the row from the robot's front to the nearest obstacle
+    heading_rad: float  # relative to the row
+    distance_ratio: float  # distance to the left row over the row width; 0.5 = centred
+
+    def csv_fields(self, failure_cause: str) -> str:
+        """The sidecar columns of TRUTH_COLUMNS, comma separated."""
+        distance = "inf" if not np.isfinite(self.obstacle_distance_m) \
+            else f"{self.obstacle_distance_m:.3f}"
+        return (f"{int(self.camera_occluded)},{int(self.lidar_occluded)},{distance},"
+                f"{failure_cause},{self.heading_rad:.4f},{self.distance_ratio:.4f}")
+
+
+@dataclass
+class Step:
+    index: int  # logged step number, manual steps included
+    stamp_ns: int
+    autonomous: bool
+    run: int  # index of the autonomous run this step belongs to (-1 while manual)
+    failure: str | None  # the cause, on the failure frame that ends a run
+    jpeg: bytes | None  # None for manual steps that were not rendered
+    ranges: np.ndarray | None
+    plan: np.ndarray | None  # (poses, 3) x, y, yaw in the robot frame; None while manual
+    truth: Truth
+
+
+def step_stamp_ns(start_ns: int, index: int) -> int:
+    return start_ns + round(index * 1e9 / LOG_RATE_HZ)
+
+
+class LogSimulation:
+    def __init__(self, spec: LogSpec):
+        self.spec = spec
+        field_rng = np.random.default_rng(spec.field_seed_sequence())
+        streams = [np.random.default_rng(s) for s in spec.seed_sequence().spawn(6)]
+        world_rng, physics_rng, perception_rng, occlusion_rng, light_rng, texture_rng = streams
+        # Sensor noise is drawn per step, so that skipping manual frames changes nothing else.
+        self.sensor_key = [spec.seed, SPLIT_CODES[spec.split], spec.field, spec.row, 7]
+        self.field = draw_field(field_rng)
+        self.world = build_row(self.field, spec.length_m, spec.hazard_scale, world_rng)
+        start = RobotState(x=START_X_M, y=physics_rng.normal(0, 0.02),
+                           yaw=physics_rng.normal(0, 0.02))
+        self.robot = Robot(start, physics_rng)
+        self.physics_rng = physics_rng
+        self.controller = Controller(perception_rng)
+        self.occlusions = OcclusionEvents(occlusion_rng)
+        self.lighting = Lighting(self.world, light_rng)
+        self.camera = Camera(self.world, texture_rng)
+
+    def steps(self, render_manual: bool = True) -> Iterator[Step]:
+        """The logged steps in order; manual steps carry no sensor data unless render_manual."""
+        run, manual_left, carry_at = 0, 0, 0
+        pending: Contact | None = None
+        trail: deque = deque(maxlen=STUCK_STEPS + 1)
+        max_steps = int(self.spec.length_m * 20) + 500
+        for index in range(max_steps):
+            occlusion = self.occlusions.step()
+            light = self.lighting.step()
+            autonomous = manual_left == 0
+            sensed = autonomous or render_manual
+            jpeg, ranges = self._sense(index, occlusion, light) if sensed else (None, None)
+            plan, failure = None, None
+            if autonomous:
+                command = self.controller.step(ranges, self.robot.state.odometry)
+                plan = command.plan
+                trail.append((self.robot.state.x, self.robot.state.y))
+                failure = pending.cause if pending else self._stuck(trail, command.v)
+            yield Step(index, step_stamp_ns(self.spec.start_ns, index), autonomous,
+                       run if autonomous else -1, failure, jpeg, ranges, plan,
+                       self._truth(occlusion))
+            if failure:
+                run += 1
+                manual_left = int(self.physics_rng.integers(*MANUAL_STEPS))
+                carry_at = manual_left // 2
+                pending = None
+                trail.clear()
+            elif autonomous:
+                pending = self.robot.advance(self.world, command.v, command.omega,
+                                             1.0 / LOG_RATE_HZ)
+                if self.robot.state.x > self.world.length_m + END_BEYOND_ROW_M:
+                    return
+            else:
+                manual_left -= 1
+                if manual_left == carry_at and not self._reset():
+                    return
+                if manual_left == 0:
+                    self.controller.reset(self.robot.state.odometry)
+
+    def _sense(self, index: int, occlusion: Occlusion, light) -> tuple[bytes, np.ndarray]:
+        rng = np.random.default_rng([*self.sensor_key, index])
+        s = self.robot.state
+        pitch = s.pitch + s.bump
+        scan_pose = lidar.ScanPose(s.x + LIDAR_X_M * np.cos(s.yaw), s.y + LIDAR_X_M * np.sin(s.yaw),
+                                   LIDAR_HEIGHT_M, s.yaw, pitch, s.roll)
+        ranges = lidar.measure(lidar.cast(self.world.lidar_circles, scan_pose), rng)
+        if occlusion.lidar is not None:
+            ranges = occlusion.lidar.apply(ranges, rng)
+        image = self.camera.render(CameraPose(s.x, s.y, CAMERA_HEIGHT_M, s.yaw, pitch, s.roll),
+                                   light, rng)
+        if occlusion.lens is not None:
+            image = occlusion.lens.apply(image, occlusion.lens_age)
+        return encode_jpeg(self.camera.add_noise(image, rng)), ranges
+
+    def _stuck(self, trail: deque, v_cmd: float) -> str | None:
+        if len(trail) <= STUCK_STEPS or v_cmd < 0.2:
+            return None
+        (x0, y0), (x1, y1) = trail[0], trail[-1]
+        return "stuck" if np.hypot(x1 - x0, y1 - y0) < STUCK_DISTANCE_M else None
+
+    def _reset(self) -> bool:
+        """Carry the robot past the trouble; False when that puts it beyond the row."""
+        x = self.robot.state.x + 0.5
+        hz = self.world.hazards
+        in_lane = np.abs(hz.y) < LANE_HALF_WIDTH_M + 0.1
+        behind, ahead = RESET_CLEARANCE_M
+        for _ in range(len(hz) + 1):
+            blocking = in_lane & (hz.x + hz.radius > x - behind) & (hz.x - hz.radius < x + ahead)
+            blocking &= np.array([HAZARDS[k].name != "pebble" for k in hz.kind], dtype=bool)
+            if not blocking.any():
+                break
+            x = float(np.max(hz.x[blocking] + hz.radius[blocking])) + behind
+        if x > self.world.length_m:
+            return False
+        self.robot.place(x, self.physics_rng.normal(0, 0.02), self.physics_rng.normal(0, 0.02))
+        return True
+
+    def _truth(self, occlusion: Occlusion) -> Truth:
+        s = self.robot.state
+        front = s.x + BODY_FRONT_M * np.cos(s.yaw)
+        hz = self.world.hazards
+        ahead = [i for i in self.world.hazards_ahead(front) if hz.kind[i] in OBSTACLE_KINDS]
+        distance = float(hz.x[ahead[0]] - hz.radius[ahead[0]] - front) if ahead else float("inf")
+        return Truth(
+            camera_occluded=occlusion.lens is not None,
+            lidar_occluded=occlusion.lidar is not None,
+            obstacle_distance_m=distance,
+            heading_rad=float(s.yaw),
+            distance_ratio=float((LANE_HALF_WIDTH_M - s.y) / ROW_SPACING_M),
+        )
