@@ -151,3 +151,8 @@ def resume_run(root, num_workers: int = 0, callbacks=(), **trainer_options):
     module = make_module(seed=11 if options.get("resume") else 0, dropout=0.3)
     return module, make_trainer(root, callbacks=callbacks, **options), ToyData(noise=0.2,
                                                                                num_workers=num_workers)
+
+
+# The DDP test's run: 2 ranks with batch b against one process with batch 2b.
+DDP_RUN = {"data": {"train_size": 32, "val_size": 13},
+           "trainer": {"max_epochs": 2, "seed": 3, "log_every_n_steps": 2}}

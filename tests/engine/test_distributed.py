@@ -1,0 +1,102 @@
+"""Distributed training: sharded sampling, and 2 gloo processes under torchrun against 1 process."""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from torch.utils.data import BatchSampler, DataLoader, RandomSampler, SequentialSampler, WeightedRandomSampler
+
+from engine.toys import DDP_RUN, RegressionData, ToyData, make_module, make_trainer, weights_of
+from roar_lab.engine import DistributedSamplerWrapper
+from roar_lab.engine.dataloaders import epoch_loader, set_epoch
+
+
+def shards(sampler, replicas, epoch=0, pad=True, seed=0):
+    wrappers = [DistributedSamplerWrapper(sampler, seed, replicas, rank, pad) for rank in range(replicas)]
+    for wrapper in wrappers:
+        wrapper.set_epoch(epoch)
+    return [list(wrapper) for wrapper in wrappers]
+
+
+@settings(max_examples=30, deadline=None)
+@given(size=st.integers(1, 40), replicas=st.integers(1, 4), pad=st.booleans())
+def test_shards_cover_the_epoch(size, replicas, pad):
+    parts = shards(RandomSampler(range(size)), replicas, pad=pad)
+    merged = sorted(item for part in parts for item in part)
+    assert [len(part) for part in parts] == [
+        len(wrapper) for wrapper in (DistributedSamplerWrapper(range(size), 0, replicas, rank, pad)
+                                     for rank in range(replicas))]
+    if pad:
+        assert len({len(part) for part in parts}) == 1
+        assert set(merged) == set(range(size)) and len(merged) - size < replicas
+    else:
+        assert merged == list(range(size))
+
+
+def test_epoch_order_is_a_function_of_seed_and_epoch():
+    sampler = RandomSampler(range(20))
+    assert shards(sampler, 2, epoch=3) == shards(sampler, 2, epoch=3)
+    assert shards(sampler, 2, epoch=3) != shards(sampler, 2, epoch=4)
+    assert shards(sampler, 2, epoch=3) != shards(sampler, 2, epoch=3, seed=1)
+    state = torch.get_rng_state()
+    shards(sampler, 1)
+    assert torch.equal(state, torch.get_rng_state())
+
+
+def test_custom_samplers_and_batch_samplers_are_wrapped():
+    dataset = RegressionData(12)
+    own_generator = WeightedRandomSampler([1.0] * 12, 12, generator=torch.Generator())
+    for loader in (DataLoader(dataset, batch_size=3, sampler=own_generator),
+                   DataLoader(dataset, batch_sampler=BatchSampler(SequentialSampler(dataset), 5, False))):
+        epochs = []
+        for _ in range(2):
+            copies = [epoch_loader(loader, seed=4, rank=rank, world_size=2) for rank in (0, 1)]
+            for copy in copies:
+                set_epoch(copy, seed=4, epoch=1, rank=0)
+            epochs.append([[batch["index"].tolist() for batch in copy] for copy in copies])
+        assert epochs[0] == epochs[1]
+        assert len(epochs[0][0]) == len(epochs[0][1])
+    assert [len(b) for b in epochs[0][0]] == [5, 2] and epochs[0][0][0] == [0, 1, 2, 3, 4]
+
+
+def run_single_process(root, batch_size):
+    module = make_module()
+    data = ToyData(batch_size=batch_size, **DDP_RUN["data"])
+    trainer = make_trainer(root, **DDP_RUN["trainer"])
+    trainer.fit(module, data)
+    results = {"fit": dict(trainer.callback_metrics), "test": trainer.test(module, data),
+               "val": trainer.validate(module, data)}
+    return weights_of(module), results
+
+
+def test_two_gloo_processes_match_one_process_with_twice_the_batch(tmp_path):
+    job = Path(__file__).with_name("ddp_job.py")
+    environment = {**os.environ, "OMP_NUM_THREADS": "1"}
+    finished = subprocess.run(
+        [sys.executable, "-m", "torch.distributed.run", "--standalone", "--nproc_per_node", "2",
+         str(job), str(tmp_path / "ddp"), "2"],
+        capture_output=True, text=True, timeout=180, env=environment)
+    assert finished.returncode == 0, finished.stderr[-3000:]
+    weights, expected = run_single_process(tmp_path / "single", batch_size=4)
+    ddp_weights = torch.load(tmp_path / "ddp" / "weights.pt", weights_only=True)
+    for key, value in weights.items():
+        torch.testing.assert_close(ddp_weights[key], value, rtol=1e-5, atol=1e-6)
+    ranks = [json.loads((tmp_path / "ddp" / f"rank{r}.json").read_text()) for r in (0, 1)]
+    for rank in ranks:  # step values are each rank's own; epoch values are reduced over ranks
+        rank["fit"].pop("train/loss_step")
+    assert ranks[0] == ranks[1]
+    for stage in ("test", "val"):
+        assert ranks[0][stage] == pytest.approx(expected[stage], rel=1e-5)
+    assert ranks[0]["sharded_val"] == pytest.approx(expected["val"], rel=1e-5)
+    assert ranks[0]["fit"]["train/loss"] == pytest.approx(expected["fit"]["train/loss"], rel=1e-5)
+    single_lines = (tmp_path / "single" / "metrics.jsonl").read_text().splitlines()
+    ddp_lines = (tmp_path / "ddp" / "run" / "metrics.jsonl").read_text().splitlines()
+    assert len(ddp_lines) == len(single_lines) + 1  # rank 0 alone wrote; plus the sharded validate
+    checkpoint = torch.load(tmp_path / "ddp" / "run" / "checkpoints" / "last.ckpt", weights_only=True)
+    assert len(checkpoint["rng"]) == 2
