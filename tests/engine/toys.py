@@ -12,13 +12,17 @@ FEATURES = 4
 
 
 class RegressionData(Dataset):
-    """``{"x", "y", "index"}`` samples of y = x . w; ``noise`` adds fresh random noise to x per read."""
+    """``{"x", "y", "label", "index"}`` samples of y = x . w + noise and a noisy label of x_0 > 0.
+
+    ``noise`` adds fresh random noise to x on every read (a random augmentation).
+    """
 
     def __init__(self, size: int, seed: int = 0, noise: float = 0.0) -> None:
         generator = torch.Generator().manual_seed(seed)
         self.x = torch.randn(size, FEATURES, generator=generator)
         weights = torch.arange(1.0, FEATURES + 1)
         self.y = (self.x @ weights).unsqueeze(1) + 0.1 * torch.randn(size, 1, generator=generator)
+        self.label = (self.x[:, 0] + torch.randn(size, generator=generator) > 0).long()
         self.noise = noise
 
     def __len__(self) -> int:
@@ -28,7 +32,7 @@ class RegressionData(Dataset):
         x = self.x[index]
         if self.noise:
             x = x + self.noise * torch.randn(FEATURES)
-        return {"x": x, "y": self.y[index], "index": torch.tensor(index)}
+        return {"x": x, "y": self.y[index], "label": self.label[index], "index": torch.tensor(index)}
 
 
 class ToyData(DataModule):
@@ -75,7 +79,7 @@ def average_precision(scores: torch.Tensor, labels: torch.Tensor) -> float:
 
 
 class ToyModule(Module):
-    """A small MLP regressor; validation scores the sign of y with PR-AUC over gathered outputs."""
+    """A small MLP regressor; validation scores the noisy labels with PR-AUC over gathered outputs."""
 
     def __init__(self, hidden: int = 8, dropout: float = 0.0, lr: float = 0.05) -> None:
         super().__init__()
@@ -98,7 +102,7 @@ class ToyModule(Module):
         prediction = self(batch)
         self.log("val/loss", nn.functional.mse_loss(prediction, batch["y"]))
         self._scores.append(prediction.squeeze(1))
-        self._labels.append((batch["y"].squeeze(1) > 0).long())
+        self._labels.append(batch["label"])
 
     def on_validation_epoch_start(self) -> None:
         self._scores, self._labels = [], []

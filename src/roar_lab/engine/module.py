@@ -84,7 +84,14 @@ class Module(nn.Module):
             self._trainer._log_from_module(name, value, on_step, on_epoch, prog_bar, batch_size)
 
     def all_gather(self, data: torch.Tensor | list | dict) -> Any:
-        """Tensors of every rank concatenated along dim 0 (the identity in a single process)."""
+        """The tensors of every rank concatenated along dim 0, where ranks hold shards of the data.
+
+        Training data is always sharded under DDP; evaluation data only with
+        ``sharded_evaluation``. Where every rank sees all the data (and in a single process) this is
+        the identity, so the same module code gives the same epoch metrics either way.
+        """
+        if self._trainer is not None and not self._trainer.data_is_sharded:
+            return data
         return distributed.all_gather(data)
 
     @property

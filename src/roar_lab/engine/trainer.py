@@ -118,6 +118,12 @@ class Trainer:
         return self.env.world_size
 
     @property
+    def data_is_sharded(self) -> bool:
+        """Whether each rank sees only its shard of the current stage's data."""
+        evaluating = self._logging_stage in ("validation", "test", "predict")
+        return self.env.is_distributed and (not evaluating or self.module.sharded_evaluation)
+
+    @property
     def checkpoint_callback(self) -> ModelCheckpoint | None:
         return next((c for c in self.callbacks if isinstance(c, ModelCheckpoint)), None)
 
@@ -310,7 +316,7 @@ class Trainer:
             self._validate_during_fit(val_loader)
         with self._logging_into("train", train_metrics):
             self.module.on_train_epoch_end()
-            self._finish_epoch_metrics(train_metrics, reduce_across_ranks=True)
+            self._finish_epoch_metrics(train_metrics, self.data_is_sharded)
         self._optimization.step_scheduler("epoch", self.callback_metrics)
         self._callback_hook("on_train_epoch_end")
         self.current_epoch += 1
@@ -371,8 +377,7 @@ class Trainer:
                         outputs.append(output)
                     self._hook(f"on_{stage}_batch_end", output, batch, batch_idx)
             getattr(self.module, f"on_{stage}_epoch_end")()
-            sharded = self.module.sharded_evaluation
-            metrics = self._finish_epoch_metrics(stage_metrics, reduce_across_ranks=sharded)
+            metrics = self._finish_epoch_metrics(stage_metrics, self.data_is_sharded)
             self._callback_hook(f"on_{stage}_epoch_end")
         return metrics, outputs
 
@@ -402,7 +407,7 @@ class Trainer:
 
     def _finish_epoch_metrics(self, stage_metrics: StageMetrics,
                               reduce_across_ranks: bool) -> dict[str, float]:
-        means = stage_metrics.epoch_means(reduce_across_ranks and distributed.is_active())
+        means = stage_metrics.epoch_means(reduce_across_ranks)
         self.epoch_metrics.update(means)
         self.callback_metrics.update(means)
         self.progress_bar_metrics.update(
