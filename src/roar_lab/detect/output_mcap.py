@@ -1,0 +1,158 @@
+"""The detector's output file: one MCAP with the outputs per frame next to copies of the inputs.
+
+Topics (JSON with a jsonschema each, so Foxglove and the mcap readers decode them):
+    /ad/prob_of_failure   {episode, frame, prob_of_failure (the discounted score), failure_probs,
+                           occlusion_probs}
+    /ad/alarm             {episode, frame, alarm, autonomous, degraded, reasons, latency_ms}
+    /ad/input_error       {episode, frame, input, error, message}: a message the detector refused
+The episode messages (camera, scan, path, labels, truth) are copied byte for byte under their own
+topics and schemas (docs/episode_format.md). The `detector` metadata record names the source
+episodes and the settings. The file is written to a temporary name and renamed when complete.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+from foxglove_schemas_protobuf.CompressedImage_pb2 import CompressedImage
+from foxglove_schemas_protobuf.LaserScan_pb2 import LaserScan
+from foxglove_schemas_protobuf.PosesInFrame_pb2 import PosesInFrame
+from mcap.writer import CompressionType, Writer
+from mcap_protobuf.schema import register_schema
+
+from roar_lab.data.episode import (FAILURE_SCHEMA, OCCLUSION_SCHEMA, TOPIC_CAMERA, TOPIC_FAILURE,
+                                   TOPIC_LIDAR, TOPIC_OCCLUSION, TOPIC_PATH, TOPIC_TRUTH,
+                                   TRUTH_SCHEMA)
+from roar_lab.detect.detector import DetectorResult
+
+TOPIC_PROBABILITY = "/ad/prob_of_failure"
+TOPIC_ALARM = "/ad/alarm"
+TOPIC_INPUT_ERROR = "/ad/input_error"
+METADATA_NAME = "detector"
+
+PROBABILITY_SCHEMA = {
+    "title": "roar_lab.ProbOfFailure",
+    "type": "object",
+    "properties": {
+        "episode": {"type": "string"},
+        "frame": {"type": "integer"},
+        "prob_of_failure": {"type": "number", "description": "discounted score in [0, 1]"},
+        "failure_probs": {"type": "array", "items": {"type": "number"}},
+        "occlusion_probs": {"type": "object", "additionalProperties": {"type": "number"}},
+    },
+    "required": ["episode", "frame", "prob_of_failure", "failure_probs"],
+}
+ALARM_SCHEMA = {
+    "title": "roar_lab.Alarm",
+    "type": "object",
+    "properties": {
+        "episode": {"type": "string"},
+        "frame": {"type": "integer"},
+        "alarm": {"type": "boolean"},
+        "autonomous": {"type": "boolean"},
+        "degraded": {"type": "boolean"},
+        "reasons": {"type": "array", "items": {"type": "string"}},
+        "latency_ms": {"type": "number"},
+    },
+    "required": ["episode", "frame", "alarm", "degraded"],
+}
+INPUT_ERROR_SCHEMA = {
+    "title": "roar_lab.InputError",
+    "type": "object",
+    "properties": {
+        "episode": {"type": "string"},
+        "frame": {"type": "integer"},
+        "input": {"type": "string"},
+        "error": {"type": "string", "description": "the DetectorInputError subclass"},
+        "message": {"type": "string"},
+    },
+    "required": ["episode", "frame", "error", "message"],
+}
+OUTPUT_SCHEMAS = {TOPIC_PROBABILITY: PROBABILITY_SCHEMA, TOPIC_ALARM: ALARM_SCHEMA,
+                  TOPIC_INPUT_ERROR: INPUT_ERROR_SCHEMA}
+EPISODE_PROTOBUF = {TOPIC_CAMERA: CompressedImage, TOPIC_LIDAR: LaserScan, TOPIC_PATH: PosesInFrame}
+EPISODE_JSON = {TOPIC_FAILURE: FAILURE_SCHEMA, TOPIC_OCCLUSION: OCCLUSION_SCHEMA,
+                TOPIC_TRUTH: TRUTH_SCHEMA}
+
+
+def _json(payload: dict[str, Any]) -> bytes:
+    return json.dumps(payload, separators=(",", ":")).encode()
+
+
+class DetectorOutputWriter:
+    """Context manager; an exception inside the block removes the temporary file."""
+
+    def __init__(self, path: str | Path, metadata: dict[str, Any]):
+        self.path = Path(path)
+        self.metadata = metadata
+        self._tmp_path = self.path.with_name(f".{self.path.name}.{os.getpid()}.tmp")
+        self._file = open(self._tmp_path, "wb")
+        self._writer = Writer(self._file, compression=CompressionType.ZSTD)
+        self._writer.start(profile="", library="roar_lab.detect")
+        self._channels = self._register_channels()
+        self._sequence = 0
+
+    def _register_channels(self) -> dict[str, int]:
+        channels = {}
+        for topic, message_class in EPISODE_PROTOBUF.items():
+            schema_id = register_schema(self._writer, message_class)
+            channels[topic] = self._writer.register_channel(topic, "protobuf", schema_id)
+        for topic, schema in {**EPISODE_JSON, **OUTPUT_SCHEMAS}.items():
+            schema_id = self._writer.register_schema(schema["title"], "jsonschema",
+                                                     json.dumps(schema).encode())
+            channels[topic] = self._writer.register_channel(topic, "json", schema_id)
+        return channels
+
+    def _add(self, topic: str, log_time_ns: int, data: bytes) -> None:
+        self._writer.add_message(self._channels[topic], log_time=log_time_ns,
+                                 publish_time=log_time_ns, data=data, sequence=self._sequence)
+        self._sequence += 1
+
+    def add_inputs(self, log_time_ns: int, payloads: dict[str, bytes]) -> None:
+        """Copy one frame's episode messages (topic -> payload, as EpisodeReader.raw_frames)."""
+        for topic, payload in payloads.items():
+            if topic in self._channels:
+                self._add(topic, log_time_ns, payload)
+
+    def add_result(self, log_time_ns: int, episode: str, frame: int, result: DetectorResult,
+                   latency_s: float) -> None:
+        self._add(TOPIC_PROBABILITY, log_time_ns, _json({
+            "episode": episode, "frame": frame, "prob_of_failure": result.score,
+            "failure_probs": [float(p) for p in result.failure_probs],
+            "occlusion_probs": result.occlusion_probs}))
+        self._add(TOPIC_ALARM, log_time_ns, _json({
+            "episode": episode, "frame": frame, "alarm": result.alarm,
+            "autonomous": result.autonomous, "degraded": result.degraded,
+            "reasons": list(result.reasons), "latency_ms": 1e3 * latency_s}))
+
+    def add_input_error(self, log_time_ns: int, episode: str, frame: int, input_name: str,
+                        error: Exception) -> None:
+        self._add(TOPIC_INPUT_ERROR, log_time_ns, _json({
+            "episode": episode, "frame": frame, "input": input_name,
+            "error": type(error).__name__, "message": str(error)}))
+
+    def close(self) -> Path:
+        self._writer.add_metadata(METADATA_NAME, {key: json.dumps(value)
+                                                  for key, value in self.metadata.items()})
+        self._writer.finish()
+        self._file.flush()
+        os.fsync(self._file.fileno())
+        self._file.close()
+        os.replace(self._tmp_path, self.path)
+        return self.path
+
+    def abort(self) -> None:
+        self._file.close()
+        self._tmp_path.unlink(missing_ok=True)
+
+    def __enter__(self) -> "DetectorOutputWriter":
+        return self
+
+    def __exit__(self, exc_type, exc, traceback) -> None:
+        if exc_type is None:
+            self.close()
+        else:
+            self.abort()

@@ -1,0 +1,94 @@
+import json
+import sys
+import types
+from collections import Counter
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+
+from detect.counting_model import CountingModel
+from roar_lab.data.episode import TOPIC_CAMERA, TOPIC_FAILURE, TOPIC_LIDAR
+from roar_lab.data.preprocess import PreprocessConfig
+from roar_lab.detect import Detector
+from roar_lab.detect.__main__ import main
+from roar_lab.detect.output_mcap import (DetectorOutputWriter, TOPIC_ALARM, TOPIC_INPUT_ERROR,
+                                         TOPIC_PROBABILITY)
+from roar_lab.detect.replay import replay_episodes
+from viz.tiny_episodes import tiny_frames, write_tiny_episode
+
+
+@pytest.fixture
+def episodes(tmp_path):
+    """A folder with two episodes (6 and 5 frames); frame 2 of the second has an all-NaN scan."""
+    folder = tmp_path / "episodes"
+    folder.mkdir()
+    write_tiny_episode(folder / "a.mcap", tiny_frames(6, failure_at=4))
+    broken = tiny_frames(5, start_ns=10 * 10**9)
+    broken[2].lidar_ranges_m = np.full(1081, np.nan, dtype=np.float32)
+    write_tiny_episode(folder / "b.mcap", broken)
+    return folder
+
+
+def read_messages(path):
+    with open(path, "rb") as handle:
+        reader = make_reader(handle)
+        summary = reader.get_summary()
+        messages = [(channel.topic, message) for _, channel, message in reader.iter_messages()]
+        metadata = {record.name: record.metadata for record in reader.iter_metadata()}
+    return summary, messages, metadata
+
+
+def test_replay_writes_one_probability_per_frame_next_to_the_inputs(episodes, tmp_path):
+    out = tmp_path / "out.mcap"
+    report = replay_episodes(Detector(CountingModel()), [episodes], out)
+    summary, messages, metadata = read_messages(out)
+    counts = Counter(topic for topic, _ in messages)
+    assert counts[TOPIC_PROBABILITY] == counts[TOPIC_ALARM] == 11
+    assert counts[TOPIC_CAMERA] == counts[TOPIC_LIDAR] == counts[TOPIC_FAILURE] == 11
+    assert counts[TOPIC_INPUT_ERROR] == 1
+    probabilities = [json.loads(m.data) for topic, m in messages if topic == TOPIC_PROBABILITY]
+    assert [(p["episode"], p["frame"]) for p in probabilities] == (
+        [("a", i) for i in range(6)] + [("b", i) for i in range(5)])
+    assert all(len(p["failure_probs"]) == 10 and 0 <= p["prob_of_failure"] <= 1
+               for p in probabilities)
+    error = next(json.loads(m.data) for topic, m in messages if topic == TOPIC_INPUT_ERROR)
+    assert error == {"episode": "b", "frame": 2, "input": "scan", "error": "InvalidScanError",
+                     "message": error["message"]}
+    assert {summary.schemas[c.schema_id].encoding for c in summary.channels.values()} == {
+        "protobuf", "jsonschema"}
+    assert json.loads(metadata["detector"]["episodes"]) == [str(episodes / "a.mcap"),
+                                                           str(episodes / "b.mcap")]
+
+    # The state restarts with each episode: alarms from the fifth frame on (counting model).
+    alarms = [json.loads(m.data)["alarm"] for topic, m in messages if topic == TOPIC_ALARM]
+    assert alarms == [False] * 4 + [True] * 2 + [False] * 4 + [True]
+    assert [(e.name, e.frames, e.alarm_onsets, e.alarm_frames, e.input_errors)
+            for e in report.episodes] == [("a", 6, 1, 2, 0), ("b", 5, 1, 1, 1)]
+    assert len(report.latencies_s) == 11
+    assert 0 < report.median_latency_s <= report.p95_latency_s
+    assert "median" in report.summary() and not list(tmp_path.glob(".*.tmp"))
+
+
+def test_output_writer_leaves_nothing_when_interrupted(tmp_path):
+    out = tmp_path / "out.mcap"
+    with pytest.raises(RuntimeError):
+        with DetectorOutputWriter(out, {"episodes": []}):
+            raise RuntimeError("killed")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_cli_replays_with_the_checkpoint_loader(episodes, tmp_path, monkeypatch, capsys):
+    loaded = []
+
+    def load_model(path):
+        loaded.append(path)
+        return CountingModel(), PreprocessConfig()
+
+    monkeypatch.setitem(sys.modules, "roar_lab.checkpoints",
+                        types.SimpleNamespace(load_model=load_model))
+    out = tmp_path / "cli.mcap"
+    main([str(episodes / "a.mcap"), "--checkpoint", "best.ckpt", "--out", str(out)])
+    assert loaded == ["best.ckpt"] and out.exists()
+    printed = capsys.readouterr().out
+    assert "6 steps over 1 episodes" in printed and "1 alarm onsets" in printed
