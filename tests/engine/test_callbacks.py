@@ -1,6 +1,7 @@
 """Callbacks: best and last checkpoints, early stopping, progress bar, metrics files."""
 
 import csv
+import importlib.util
 import io
 import json
 
@@ -112,9 +113,7 @@ def test_metrics_files(tmp_path):
 
 
 def test_tensorboard_needs_its_package():
-    try:
-        import tensorboard  # noqa: F401
-    except ImportError:
+    if importlib.util.find_spec("tensorboard") is None:
         with pytest.raises(ImportError, match="pip install tensorboard"):
             MetricsLogger(tensorboard=True)
     else:

@@ -50,14 +50,20 @@ def test_limits_and_validation_frequency(tmp_path):
 
 
 class ExplodingModule(ToyModule):
+    def __init__(self, bad_value):
+        super().__init__()
+        self.bad_value = bad_value
+
     def training_step(self, batch, batch_idx):
         loss = super().training_step(batch, batch_idx)
-        return loss * float("nan") if (self.current_epoch, batch_idx) == (1, 3) else loss
+        return loss * self.bad_value if (self.current_epoch, batch_idx) == (1, 3) else loss
 
 
-def test_non_finite_loss_names_epoch_and_batch(tmp_path):
-    with pytest.raises(NonFiniteLossError, match=r"loss is nan at epoch 1, batch 3"):
-        make_trainer(tmp_path, max_epochs=3).fit(ExplodingModule(), ToyData())
+@pytest.mark.parametrize("bad_value", [float("nan"), float("inf")])
+def test_non_finite_loss_names_epoch_and_batch(tmp_path, bad_value):
+    module = ExplodingModule(bad_value)
+    with pytest.raises(NonFiniteLossError, match=rf"loss is {bad_value} at epoch 1, batch 3 "):
+        make_trainer(tmp_path, max_epochs=3).fit(module, ToyData())
 
 
 def test_training_step_may_return_a_dict_and_must_return_a_loss(tmp_path):

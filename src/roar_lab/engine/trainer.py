@@ -189,8 +189,12 @@ class Trainer:
                 **self._optimization.state_dict(), "grad_scaler": self.precision.state_dict(),
                 "epoch": self._epochs_completed, "global_step": self.global_step,
                 "should_stop": self.should_stop,
-                "callbacks": {c.state_key: c.state_dict() for c in self.callbacks if c.state_dict()},
+                "callbacks": self._callback_states(),
                 "rng": distributed.all_gather_objects(capture_rng_states())}
+
+    def _callback_states(self) -> dict:
+        states = {callback.state_key: callback.state_dict() for callback in self.callbacks}
+        return {key: state for key, state in states.items() if state}
 
     def save_checkpoint(self, *paths: str | Path) -> None:
         """Write the checkpoint to every path, atomically, on rank 0 (every rank must call it)."""
