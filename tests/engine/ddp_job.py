@@ -1,7 +1,8 @@
 """The DDP test's job: under torchrun, fit the toy model, then evaluate it unsharded and sharded.
 
 Usage: torchrun --nproc_per_node 2 ddp_job.py OUT PER_RANK_BATCH
-Writes OUT/rank<r>.json (metrics) on every rank and OUT/weights.pt on rank 0.
+Writes OUT/rank<r>.json (metrics, and whether a resumed DDP run matched an uninterrupted one) on
+every rank and OUT/weights.pt on rank 0.
 """
 
 import json
@@ -12,7 +13,7 @@ import torch
 
 sys.path.insert(0, str(Path(__file__).parent))
 
-from toys import DDP_RUN, ToyData, make_module, make_trainer, weights_of  # noqa: E402
+from toys import DDP_RUN, ToyData, make_module, make_trainer, resume_run, weights_of  # noqa: E402
 
 
 def main(out: Path, batch_size: int) -> None:
@@ -24,9 +25,22 @@ def main(out: Path, batch_size: int) -> None:
                "val": trainer.validate(module, data)}
     module.sharded_evaluation = True
     results["sharded_val"] = trainer.validate(module, data)
+    results["resume_identical"] = resume_matches(out)
     (out / f"rank{trainer.global_rank}.json").write_text(json.dumps(results))
     if trainer.is_global_zero:
         torch.save(weights_of(module), out / "weights.pt")
+
+
+def resume_matches(out: Path) -> bool:
+    """Whether stopping after epoch 1 and resuming gives the uninterrupted run's weights."""
+    module, trainer, data = resume_run(out / "uninterrupted", max_epochs=2)
+    trainer.fit(module, data)
+    expected = weights_of(module)
+    module, trainer, data = resume_run(out / "interrupted", max_epochs=1)
+    trainer.fit(module, data)
+    module, trainer, data = resume_run(out / "interrupted", max_epochs=2, resume=True)
+    trainer.fit(module, data)
+    return all(torch.equal(expected[key], value) for key, value in weights_of(module).items())
 
 
 if __name__ == "__main__":

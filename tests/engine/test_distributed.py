@@ -1,4 +1,5 @@
-"""Distributed training: sharded sampling, and 2 gloo processes under torchrun against 1 process."""
+"""Distributed training: sharded sampling; 2 gloo processes under torchrun against 1 process, and
+resumed against uninterrupted."""
 
 import json
 import os
@@ -91,6 +92,7 @@ def test_two_gloo_processes_match_one_process_with_twice_the_batch(tmp_path):
     for rank in ranks:  # step values are each rank's own; epoch values are reduced over ranks
         rank["fit"].pop("train/loss_step")
     assert ranks[0] == ranks[1]
+    assert ranks[0]["resume_identical"]
     for stage in ("test", "val"):
         assert ranks[0][stage] == pytest.approx(expected[stage], rel=1e-5)
     assert ranks[0]["sharded_val"] == pytest.approx(expected["val"], rel=1e-5)

@@ -197,12 +197,16 @@ class Trainer:
         return {key: state for key, state in states.items() if state}
 
     def save_checkpoint(self, *paths: str | Path) -> None:
-        """Write the checkpoint to every path, atomically, on rank 0 (every rank must call it)."""
+        """Write the checkpoint to every path, atomically, on rank 0 (every rank must call it).
+
+        Every rank returns once the files are written.
+        """
         state = self.checkpoint_state()
         if self.is_global_zero:
             data = serialize(state)
             for path in paths:
                 write_atomic(data, path)
+        distributed.barrier()
 
     def _load_last_checkpoint(self) -> list | None:
         """Restore weights, optimiser, scheduler, scaler, counters and callbacks from last.ckpt.
@@ -210,6 +214,7 @@ class Trainer:
         Returns the per-rank RNG states, restored later, just before the first epoch.
         """
         path = self.checkpoint_dir / "last.ckpt"
+        distributed.barrier()
         if not path.is_file():
             warnings.warn(f"resume=True but {path} does not exist: training from the start",
                           stacklevel=3)
