@@ -3,7 +3,6 @@ import os
 import shutil
 import subprocess
 import sys
-from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
@@ -21,6 +20,7 @@ from roar_lab.models import build_model
 from roar_lab.viz import (FrameLogger, FrameOutputs, ModelView, frame_blueprint, log_epoch_scalars,
                           model_frame_outputs, open_recording)
 from roar_lab.viz.frame_logger import lidar_points_xy
+from viz.recordings import read_recording
 from viz.tiny_episodes import tiny_frames
 
 FRAMES = 3
@@ -53,18 +53,6 @@ def stateless_outputs(index: int) -> FrameOutputs:
     attention = np.full((8, 2, 2), 0.5, dtype=np.float32)
     return FrameOutputs(failure_probs=np.linspace(0, 1, 10) * index / FRAMES, attention=attention,
                         attention_tokens=("camera", "lidar"))
-
-
-def read_recording(path: Path):
-    """{entity: {column: values}} of temporal rows, and the same of static rows."""
-    temporal, static = defaultdict(lambda: defaultdict(list)), defaultdict(lambda: defaultdict(list))
-    for chunk in RrdReader(path).stream().to_chunks():
-        batch = chunk.to_record_batch()
-        table = static if chunk.is_static else temporal
-        for name in batch.schema.names:
-            if name != "rerun.controls.RowId":
-                table[chunk.entity_path][name].extend(batch.column(name).to_pylist())
-    return temporal, static
 
 
 def rerun_cli_env(home: Path) -> dict:

@@ -1,0 +1,47 @@
+import numpy as np
+import pytest
+
+from detect.counting_model import CountingModel, probs_at
+from roar_lab.data.preprocess import PreprocessConfig
+from roar_lab.viz import FrameLogger, SelectionConfig, open_recording
+from roar_lab.viz.review import log_episode_review, log_occlusion_sweep
+from viz.recordings import read_recording
+from viz.tiny_episodes import tiny_frames
+
+
+def review_file(tmp_path, log):
+    path = tmp_path / "review.rrd"
+    recording = open_recording(str(path), recording_id="review")
+    result = log(FrameLogger(recording))
+    recording.flush()
+    recording.disconnect()
+    return result, read_recording(path)
+
+
+def test_selected_frames_only_with_every_model(tmp_path):
+    """Labels positive from frame 5; the counting model predicts positive from frame 2."""
+    frames = tiny_frames(16, failure_at=14)
+    models = {"a": CountingModel(), "b": CountingModel()}
+    selection = SelectionConfig(context=1, top_k=3)
+    ranges, (temporal, _) = review_file(tmp_path, lambda logger: log_episode_review(
+        logger, "ep", frames, models, PreprocessConfig(), selection))
+    assert [(r.reason, r.start, r.event_start, r.stop) for r in ranges if r.reason != "failure"] == [
+        ("false_alarm", 1, 2, 5)] * 2
+    assert temporal["/ep/camera/image"]["frame"] == list(range(1, 16))
+    assert temporal["/ep/models/b/failure/score"]["frame"] == list(range(1, 16))
+    all_frames, (temporal, _) = review_file(tmp_path, lambda logger: log_episode_review(
+        logger, "ep", frames[:3], models, PreprocessConfig()))
+    assert all_frames == [] and temporal["/ep/models/a/failure/probs"]["frame"] == [0, 1, 2]
+
+
+def test_occlusion_sweep_logs_each_k_and_the_last_frame_scores(tmp_path):
+    clip = tiny_frames(3)
+    scores, (temporal, _) = review_file(tmp_path, lambda logger: log_occlusion_sweep(
+        logger, "ep", clip, {"m": CountingModel()}, PreprocessConfig(), ks=(0, 2)))
+    np.testing.assert_allclose(scores["m"], [probs_at(2).mean()] * 2, rtol=1e-6)
+    occlusion = temporal["/ep/occluded_last_02/models/m/occlusion/probs"]["Scalars:scalars"]
+    assert np.round(occlusion).tolist() == [[0, 0], [1, 1], [1, 1]]
+    assert temporal["/ep/occluded_last_00/labels/occlusion"]["Scalars:scalars"] == [[0, 0]] * 3
+    summary = temporal["/ep/occlusion_sweep/models/m/score"]
+    assert summary["occluded_frames"] == [0, 2] and "frame" not in summary
+    assert summary["Scalars:scalars"] == [[pytest.approx(s)] for s in scores["m"]]
