@@ -405,7 +405,7 @@ def _draw_mud(image, proj: Projector, hz, i: int, shade: float) -> None:
     uv, depth = _ground_ellipse(proj, hz.x[i], hz.y[i], hz.radius[i], hz.width[i], points=24)
     if (depth < NEAR_PLANE_M).any():
         return
-    wet = 0.6 + 0.4 * (1.0 - hz.drag[i])  # deeper mud is darker
+    wet = 0.75 + 0.25 * (1.0 - hz.drag[i])  # deeper mud is darker
     cv2.fillPoly(image, [_to_int(uv)], _scaled(hz.colour[i], shade * wet), cv2.LINE_AA)
     for _ in range(2):  # puddles reflecting the sky
         ox, oy = rng.uniform(-0.5, 0.5, 2)

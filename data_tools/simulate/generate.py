@@ -30,10 +30,14 @@ class OutputConflict(RuntimeError):
 
 
 def plan_logs(preset: Preset, seed: int) -> list[LogSpec]:
-    return [LogSpec(split.name, field, row, seed, split.hazard_scale, split.row_length_m)
-            for split in preset.splits
-            for field in range(split.fields)
-            for row in range(split.rows_per_field)]
+    specs = []
+    for split in preset.splits:
+        for field in range(split.fields):
+            for row in range(split.rows_per_field):
+                index = field * split.rows_per_field + row
+                specs.append(LogSpec(split.name, field, row, seed, split.hazard_scale,
+                                     split.row_length_m(index), split.frame_budget(index)))
+    return specs
 
 
 def settings(preset: Preset, seed: int, fmt: str) -> dict:

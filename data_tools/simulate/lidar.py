@@ -22,7 +22,7 @@ RANGE_MIN_M = 0.06  # UST-10LX data sheet
 RANGE_MAX_M = 10.0  # UST-10LX data sheet
 SCAN_TIME_S = 0.025  # 40 Hz scanner
 RANGE_NOISE_M = 0.012
-DROPOUT_RATE = 0.003  # beams with no echo that the sensor reports as 0
+DROPOUT_RATE = 0.003  # beams on a surface whose echo is too weak: the sensor reports 0
 BEAM_ANGLES = ANGLE_MIN + np.arange(N_BEAMS) * ANGLE_INCREMENT
 WINDOW_BEHIND_M, WINDOW_AHEAD_M = 4.0, RANGE_MAX_M
 
@@ -80,5 +80,5 @@ def measure(exact: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     ranges = exact + rng.normal(0.0, RANGE_NOISE_M, N_BEAMS)
     ranges[exact > RANGE_MAX_M] = np.inf
     ranges[ranges < RANGE_MIN_M] = 0.0
-    ranges[rng.random(N_BEAMS) < DROPOUT_RATE] = 0.0
+    ranges[(rng.random(N_BEAMS) < DROPOUT_RATE) & np.isfinite(ranges)] = 0.0
     return ranges.astype(np.float32)

@@ -34,6 +34,7 @@ class LensCover:
     colour: np.ndarray  # BGR
     opacity: float
     drift: tuple[float, float]  # pixels per frame (a leaf slides, mud stays)
+    blotches: np.ndarray  # (6, 8) brightness pattern, blown up smoothly over the image
 
     def apply(self, image: np.ndarray, age: int) -> np.ndarray:
         mask = self._mask(age)
@@ -56,9 +57,10 @@ class LensCover:
         return cv2.resize(small, (320, 240))
 
     def _tint(self, shape) -> np.ndarray:
-        """Occluder colour with a soft gradient (light through a leaf, uneven mud)."""
+        """Occluder colour: a soft gradient and blotches (light through a leaf, uneven mud)."""
         rows = np.linspace(1.15, 0.8, shape[0], dtype=np.float32)[:, None, None]
-        return np.broadcast_to(self.colour[None, None, :] * rows, shape)
+        blotches = cv2.resize(self.blotches, (shape[1], shape[0]))[..., None]
+        return self.colour[None, None, :] * rows * blotches
 
 
 @dataclass
@@ -140,6 +142,7 @@ class OcclusionEvents:
             colour=colour.astype(np.float32),
             opacity=rng.uniform(0.85, 1.0) if mud else rng.uniform(0.7, 0.95),
             drift=drift,
+            blotches=rng.uniform(0.8, 1.2, (6, 8)).astype(np.float32),
         )
         self.lens_left, self.lens_age = duration, 0
 

@@ -12,8 +12,12 @@ MANIFEST_NAME = "simulation.json"
 
 
 def temp_path(final: Path) -> Path:
-    """A temporary name beside ``final`` (same folder, so the rename is atomic)."""
-    return final.with_name(f"{TEMP_PREFIX}{os.getpid()}-{final.name}")
+    """A temporary name beside ``final`` (same folder, so the rename is atomic).
+
+    The name hides the file and changes its extension, so that a converter searching the folder
+    for *.bag never picks up a half-written one.
+    """
+    return final.with_name(f"{TEMP_PREFIX}{os.getpid()}-{final.name}.part")
 
 
 def write_text_atomic(path: Path, text: str) -> None:
@@ -26,6 +30,12 @@ def publish(pairs: list[tuple[Path, Path]]) -> None:
     """Rename (temporary, final) pairs in order; put the file that marks completeness last."""
     for tmp, final in pairs:
         os.replace(tmp, final)
+
+
+def discard(paths: list[Path]) -> None:
+    for path in paths:
+        if path.exists():
+            path.unlink()
 
 
 def replace_folder(tmp: Path, final: Path) -> None:

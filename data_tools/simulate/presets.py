@@ -12,10 +12,9 @@ from dataclasses import dataclass
 REFERENCE_SPEED_M_S = 0.6
 LOG_RATE_HZ = 3.0
 HORIZON = 10  # T, failure-label horizon in frames (paper: T = 10)
-# Autonomous frames per metre of row, measured on the simulator (slow-downs near obstacles and the
-# distance skipped at each reset make it a little more than 1 / 0.2 m); used to size rows so that a
-# split gets about its target number of frames.
-FRAMES_PER_METRE = 5.06
+# Rows are made this much longer than the frames per metre predict; a log stops at the row end or
+# when its share of the split's frames is written, whichever comes first.
+ROW_LENGTH_MARGIN = 1.04
 
 
 @dataclass(frozen=True)
@@ -26,14 +25,21 @@ class SplitSpec:
     frames: int  # target number of autonomous frames (samples) in the split
     anomaly_fraction: float  # target fraction of samples with any positive failure label
     hazard_scale: float  # multiplies the hazard densities of world.HAZARDS (calibrated to the target)
+    # Autonomous frames per metre of row, measured on the simulator with seed 0: more than
+    # 1 / 0.2 m because the robot slows near obstacles and in mud.
+    frames_per_metre: float
 
     @property
     def rows(self) -> int:
         return self.fields * self.rows_per_field
 
-    @property
-    def row_length_m(self) -> float:
-        return self.frames / self.rows / FRAMES_PER_METRE
+    def frame_budget(self, row: int) -> int:
+        """The split's frames shared out over its rows (row = index within the split)."""
+        share, extra = divmod(self.frames, self.rows)
+        return share + (1 if row < extra else 0)
+
+    def row_length_m(self, row: int) -> float:
+        return self.frame_budget(row) / self.frames_per_metre * ROW_LENGTH_MARGIN
 
 
 @dataclass(frozen=True)
@@ -55,19 +61,19 @@ PRESETS: dict[str, Preset] = {
             "a few hundred frames for tests and CI (denser hazards so that a few failures occur)",
             (
                 SplitSpec("train", fields=1, rows_per_field=2, frames=220, anomaly_fraction=0.18,
-                          hazard_scale=3.0),
+                          hazard_scale=3.0, frames_per_metre=4.0),
                 SplitSpec("test", fields=1, rows_per_field=1, frames=110, anomaly_fraction=0.18,
-                          hazard_scale=3.0),
+                          hazard_scale=3.0, frames_per_metre=4.0),
             ),
         ),
         Preset(
             "demo",
             "a few thousand frames with the paper's label rates",
             (
-                SplitSpec("train", fields=2, rows_per_field=3, frames=2400, anomaly_fraction=0.0772,
-                          hazard_scale=1.0),
-                SplitSpec("test", fields=1, rows_per_field=2, frames=800, anomaly_fraction=0.1013,
-                          hazard_scale=1.33),
+                SplitSpec("train", fields=2, rows_per_field=3, frames=2400,
+                          anomaly_fraction=0.0772, hazard_scale=1.0, frames_per_metre=5.8),
+                SplitSpec("test", fields=1, rows_per_field=2, frames=800,
+                          anomaly_fraction=0.1013, hazard_scale=1.15, frames_per_metre=7.0),
             ),
         ),
         Preset(
@@ -76,10 +82,10 @@ PRESETS: dict[str, Preset] = {
             (
                 # Paper: 29,284 training samples, 2,262 anomalous (7.72 %); PAAD README: 5 days.
                 SplitSpec("train", fields=5, rows_per_field=8, frames=29_284,
-                          anomaly_fraction=0.0772, hazard_scale=1.0),
+                          anomaly_fraction=0.0772, hazard_scale=1.0, frames_per_metre=5.8),
                 # Paper: 6,869 test samples, 696 anomalous (10.13 %); PAAD README: 2 other days.
                 SplitSpec("test", fields=2, rows_per_field=5, frames=6_869,
-                          anomaly_fraction=0.1013, hazard_scale=1.33),
+                          anomaly_fraction=0.1013, hazard_scale=1.15, frames_per_metre=7.0),
             ),
         ),
     )

@@ -1,8 +1,10 @@
 """Write one log as a ROS 1 bag with the TerraSentia topics, plus its sidecars (docs/raw_logs.md).
 
-Per logged step the robot publishes a scan, an image, (while autonomous) the planner's poses and
-its nav mode, each stamped a few milliseconds before the step time with its own jitter, nav mode
-last. The converter's frame at the step time then finds this step's messages as the latest ones.
+Per logged step the robot publishes a scan, an image and (while autonomous) the planner's poses,
+each a few milliseconds before the step time with its own jitter, and then its nav mode exactly
+on the step time (the control loop's tick). A converter that resamples on a grid anchored at the
+first autonomous nav-mode message and takes the latest message at or before each grid time gets
+this step's messages, and the take-over message lands on the grid time after the failure frame.
 """
 
 from __future__ import annotations
@@ -19,14 +21,13 @@ from data_tools.ros_types import (DEFAULT_TOPICS, DRIVE_MODE_AUTONOMOUS, DRIVE_M
 
 from . import lidar
 from .labels import anomalous_count
-from .output import publish, temp_path
+from .output import discard, publish, temp_path
 from .presets import HORIZON
 from .session import TRUTH_COLUMNS, Step
 
 # Milliseconds before the step time at which each topic's message is stamped (uniform ranges).
-TOPIC_OFFSETS_MS = {"scan": (20.0, 45.0), "image": (10.0, 35.0), "plan": (2.5, 9.0),
-                    "nav_mode": (0.0, 2.0)}
-TRANSPORT_MS = (0.3, 3.0)  # bag record time after the header stamp
+TOPIC_OFFSETS_MS = {"scan": (20.0, 45.0), "image": (10.0, 35.0), "plan": (4.0, 9.0)}
+TRANSPORT_MS = (0.1, 1.0)  # bag record time after the header stamp (sensor topics)
 FRAME_IDS = {"image": "usb_cam", "scan": "laser", "plan": "base_link", "nav_mode": "base_link"}
 TRUTH_HEADER = "stamp_ns," + ",".join(TRUTH_COLUMNS)
 
@@ -98,8 +99,11 @@ def write_log(folder: Path, name: str, meta: dict, steps: Iterable[Step],
                 run_lengths[step.run] = run_lengths.get(step.run, 0) + 1
             if step.failure:
                 run_causes[step.run] = step.failure
-    finally:
+    except BaseException:
         writer.close()
+        discard([tmp_bag])
+        raise
+    writer.close()
     tmp_truth.write_text(_truth_csv(truth_rows, run_causes), encoding="utf-8")
     tmp_meta.write_text(json.dumps(meta, indent=2, sort_keys=True) + "\n", encoding="utf-8")
     publish([(tmp_truth, truth_path), (tmp_meta, meta_path), (tmp_bag, bag)])
@@ -112,17 +116,15 @@ def write_log(folder: Path, name: str, meta: dict, steps: Iterable[Step],
 
 def _write_step(writer, connections, messages: BagMessages, step: Step, rng) -> list[int]:
     offsets = {key: rng.uniform(*span) for key, span in TOPIC_OFFSETS_MS.items()}
-    transport = rng.uniform(*TRANSPORT_MS, len(offsets))
+    transport = [*rng.uniform(*TRANSPORT_MS, len(offsets)), 0.0]
     stamp = {key: step.stamp_ns - int(round(ms * 1e6)) for key, ms in offsets.items()}
+    stamp["nav_mode"] = step.stamp_ns
     built = [("scan", messages.scan(stamp["scan"], step.ranges)),
-             ("image", messages.image(stamp["image"], step.jpeg))]
-    if step.plan is not None:
-        built.append(("plan", messages.plan(stamp["plan"], step.plan)))
-    built.append(("nav_mode", messages.nav_mode(stamp["nav_mode"], step.autonomous)))
-    records = []
-    for (key, msg), delay in zip(built, transport):
-        bag_time = stamp[key] + int(round(delay * 1e6))
-        records.append((bag_time, key, msg))
+             ("image", messages.image(stamp["image"], step.jpeg)),
+             ("plan", messages.plan(stamp["plan"], step.plan) if step.plan is not None else None),
+             ("nav_mode", messages.nav_mode(stamp["nav_mode"], step.autonomous))]
+    records = [(stamp[key] + int(round(delay * 1e6)), key, msg)
+               for (key, msg), delay in zip(built, transport) if msg is not None]
     records.sort(key=lambda r: r[0])
     for bag_time, key, msg in records:
         data = messages.store.serialize_ros1(msg, TOPIC_MSGTYPES[key])

@@ -45,6 +45,7 @@ class LogSpec:
     seed: int
     hazard_scale: float
     length_m: float
+    frame_budget: int  # the log stops after this many autonomous frames (or at the row end)
 
     @property
     def name(self) -> str:
@@ -95,8 +96,12 @@ class Step:
     truth: Truth
 
 
+# The robot's logging loop ticks every STEP_NS nanoseconds (an integer, as on a real clock).
+STEP_NS = round(1e9 / LOG_RATE_HZ)
+
+
 def step_stamp_ns(start_ns: int, index: int) -> int:
-    return start_ns + round(index * 1e9 / LOG_RATE_HZ)
+    return start_ns + index * STEP_NS
 
 
 class LogSimulation:
@@ -120,7 +125,7 @@ class LogSimulation:
 
     def steps(self, render_manual: bool = True) -> Iterator[Step]:
         """The logged steps in order; manual steps carry no sensor data unless render_manual."""
-        run, manual_left, carry_at = 0, 0, 0
+        run, manual_left, carry_at, frames = 0, 0, 0, 0
         pending: Contact | None = None
         trail: deque = deque(maxlen=STUCK_STEPS + 1)
         max_steps = int(self.spec.length_m * 20) + 500
@@ -139,6 +144,9 @@ class LogSimulation:
             yield Step(index, step_stamp_ns(self.spec.start_ns, index), autonomous,
                        run if autonomous else -1, failure, jpeg, ranges, plan,
                        self._truth(occlusion))
+            frames += autonomous
+            if frames >= self.spec.frame_budget:
+                return
             if failure:
                 run += 1
                 manual_left = int(self.physics_rng.integers(*MANUAL_STEPS))

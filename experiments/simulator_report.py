@@ -1,0 +1,168 @@
+"""Figures that check the simulator (issue 3): determinism, label rates, labeller, difficulty.
+
+    python experiments/simulator_report.py --preset demo --format rosbag1 --work /tmp/simreport
+
+1. Determinism: the tiny preset twice with seed 0 (byte-identical?) and once with seed 1.
+2. The preset is simulated, converted with `python -m data_tools.convert` (which labels occlusion)
+   and read back with roar_lab's EpisodeReader. Per split: frames, failures, anomalous fraction
+   (a sample is anomalous when any of its T labels is 1) against the preset's targets.
+3. The automatic occlusion labels against the simulator's true occlusion: precision and recall
+   per sensor.
+4. Difficulty: PR-AUC (average precision over all (sample, step) pairs) of simple single-frame
+   heuristics on the test split. Above 0.8 the world would be too easy.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from data_tools.simulate import generate, get_preset
+
+CENTRE_CONE_DEG = 30.0  # the heuristics look at beams within +-30 degrees of straight ahead
+
+
+def digest(folder: Path) -> dict[str, str]:
+    return {str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
+            for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+def determinism(work: Path) -> None:
+    first, second, other = (work / name for name in ("det_seed0_a", "det_seed0_b", "det_seed1"))
+    for folder, seed in ((first, 0), (second, 0), (other, 1)):
+        generate("tiny", seed, "rosbag1", folder, overwrite=True, progress=False)
+    a, b, c = digest(first), digest(second), digest(other)
+    same = a == b
+    differing = sum(a.get(name) != c.get(name) for name in a if name.endswith(".bag"))
+    print(f"determinism: tiny seed 0 twice -> {len(a)} files, byte-identical: {same}; "
+          f"seed 1 differs in {differing}/{sum(n.endswith('.bag') for n in a)} bags")
+
+
+def simulate_and_convert(preset: str, seed: int, fmt: str, work: Path) -> Path:
+    raw, episodes = work / f"raw_{preset}_{fmt}", work / f"episodes_{preset}_{fmt}"
+    start = time.perf_counter()
+    generate(preset, seed, fmt, raw, overwrite=True, progress=True)
+    print(f"simulated {preset} ({fmt}) in {time.perf_counter() - start:.0f} s")
+    inputs = [str(raw)] if fmt == "rosbag1" else \
+        [str(raw / f"{s}_set" / f"labeled_data_{s}.csv") for s in ("train", "test")]
+    start = time.perf_counter()
+    subprocess.run([sys.executable, "-m", "data_tools.convert", "--format", fmt, "--out",
+                    str(episodes), "--overwrite", *inputs], check=True)
+    print(f"converted in {time.perf_counter() - start:.0f} s")
+    return episodes
+
+
+def load_split_arrays(episodes: Path) -> dict[str, list]:
+    from roar_lab.data.episode import EpisodeReader, list_episodes
+
+    splits: dict[str, list] = {}
+    for path in list_episodes(episodes):
+        with EpisodeReader(path) as reader:
+            splits.setdefault(reader.metadata.split, []).append(reader.arrays())
+    return splits
+
+
+def label_statistics(preset_name: str, splits: dict[str, list]) -> None:
+    preset = get_preset(preset_name)
+    print(f"{'split':6} {'frames':>7} {'target':>7} {'episodes':>8} {'failures':>8} "
+          f"{'anomalous':>9} {'target':>7}  causes")
+    for spec in preset.splits:
+        arrays = splits.get(spec.name, [])
+        failure = np.concatenate([a.failure for a in arrays])
+        anomalous = failure.max(axis=1).mean()
+        failed = [a for a in arrays if a.failure[-1].all()]
+        causes: dict[str, int] = {}
+        for a in failed:
+            if a.truth is not None:
+                cause = str(a.truth["failure_cause"][-1])
+                causes[cause] = causes.get(cause, 0) + 1
+        print(f"{spec.name:6} {len(failure):7d} {spec.frames:7d} {len(arrays):8d} {len(failed):8d} "
+              f"{anomalous:9.2%} {spec.anomaly_fraction:7.2%}  "
+              + ", ".join(f"{k} {v}" for k, v in sorted(causes.items())))
+
+
+def precision_recall(predicted: np.ndarray, actual: np.ndarray) -> tuple[float, float]:
+    true_positive = np.sum(predicted & actual)
+    precision = true_positive / max(predicted.sum(), 1)
+    recall = true_positive / max(actual.sum(), 1)
+    return float(precision), float(recall)
+
+
+def labeller_agreement(splits: dict[str, list]) -> None:
+    arrays = [a for split in splits.values() for a in split if a.truth is not None]
+    for sensor in ("camera", "lidar"):
+        predicted = np.concatenate([getattr(a, f"{sensor}_occluded") for a in arrays])
+        actual = np.concatenate([a.truth[f"{sensor}_occluded"].astype(float) > 0.5
+                                 for a in arrays])
+        precision, recall = precision_recall(predicted, actual)
+        print(f"labeller vs truth, {sensor:6}: precision {precision:.3f} recall {recall:.3f} "
+              f"(occluded: true {actual.mean():.1%}, labelled {predicted.mean():.1%})")
+
+
+def heuristic_scores(arrays) -> dict[str, np.ndarray]:
+    """Single-frame scores where higher means 'failure more likely'."""
+    from data_tools.simulate.lidar import BEAM_ANGLES
+
+    cone = np.abs(BEAM_ANGLES) <= np.radians(CENTRE_CONE_DEG)
+    ranges = arrays.lidar_ranges_m[:, cone].astype(np.float64)
+    valid = np.isfinite(ranges) & (ranges > 0)
+    min_range = np.where(valid, ranges, np.inf).min(axis=1)
+    beyond_leaf = np.where(valid & (ranges >= 0.3), ranges, np.inf).min(axis=1)
+    variance = arrays.image_variance
+    return {"min centre range": -np.minimum(min_range, 10.0),
+            "min centre range > 0.3 m": -np.minimum(beyond_leaf, 10.0),
+            "low image variance": -variance}
+
+
+def difficulty(splits: dict[str, list], split: str = "test") -> None:
+    from sklearn.metrics import average_precision_score
+
+    arrays = splits.get(split, [])
+    labels = np.concatenate([a.failure for a in arrays])
+    scores: dict[str, list] = {}
+    for a in arrays:
+        for name, value in heuristic_scores(a).items():
+            scores.setdefault(name, []).append(value)
+    scores = {name: np.concatenate(values) for name, values in scores.items()}
+    ranks = {name: np.argsort(np.argsort(value)) / len(value) for name, value in scores.items()}
+    scores["range and variance (mean rank)"] = (ranks["min centre range > 0.3 m"]
+                                                + ranks["low image variance"]) / 2
+    scores["range or variance (max rank)"] = np.maximum(ranks["min centre range > 0.3 m"],
+                                                        ranks["low image variance"])
+    positive = labels.mean()
+    print(f"heuristic PR-AUC on {split} (pairs: {labels.size}, positive {positive:.1%}; "
+          f"too easy above 0.8):")
+    for name, score in scores.items():
+        pairs = np.repeat(score[:, None], labels.shape[1], axis=1)
+        ap = average_precision_score(labels.ravel(), pairs.ravel())
+        print(f"  {name:34s} {ap:.3f}")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--preset", default="demo")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--format", choices=("rosbag1", "paad"), default="rosbag1")
+    parser.add_argument("--work", type=Path, default=None, help="working folder (default: temp)")
+    parser.add_argument("--skip-determinism", action="store_true")
+    args = parser.parse_args()
+    work = args.work or Path(tempfile.mkdtemp(prefix="simreport-"))
+    work.mkdir(parents=True, exist_ok=True)
+    if not args.skip_determinism:
+        determinism(work)
+    episodes = simulate_and_convert(args.preset, args.seed, args.format, work)
+    splits = load_split_arrays(episodes)
+    label_statistics(args.preset, splits)
+    labeller_agreement(splits)
+    difficulty(splits)
+
+
+if __name__ == "__main__":
+    main()
