@@ -1,0 +1,74 @@
+"""From a composed configuration to the objects of a run: model, task, data module.
+
+Shared by `roar_lab.train`, `roar_lab.evaluate` and the experiments, so a checkpoint's stored
+configuration rebuilds exactly the model that was trained.
+"""
+
+from __future__ import annotations
+
+import inspect
+from pathlib import Path
+
+from omegaconf import DictConfig, OmegaConf
+
+from roar_lab.data.datamodule import DataSettings, EpisodeDataModule
+from roar_lab.data.preprocess import PreprocessConfig
+from roar_lab.models.interface import StepModel
+from roar_lab.models.registry import MODELS, build_model
+from roar_lab.task import AnomalyTask, LossWeights, OptimizerSettings
+
+
+class ConfigError(ValueError):
+    """A configuration that cannot make a run (the message says which key)."""
+
+
+def _accepts(name: str, argument: str) -> bool:
+    constructor = MODELS[name]
+    target = getattr(constructor, "func", constructor)
+    keywords = getattr(constructor, "keywords", {}) or {}
+    return argument in inspect.signature(target).parameters and argument not in keywords
+
+
+def model_from_config(cfg: DictConfig) -> StepModel:
+    name = cfg.model.name
+    if name not in MODELS:
+        raise ConfigError(f"model={name}: unknown model; known: {', '.join(MODELS)}")
+    kwargs = {"horizon": cfg.horizon, **OmegaConf.to_container(cfg.model.params, resolve=True)}
+    if cfg.get("camera_trunk"):
+        kwargs["trunk_checkpoint"] = str(cfg.camera_trunk)
+    if cfg.ablation.name != "none":
+        if not _accepts(name, "ablation"):
+            raise ConfigError(f"ablation={cfg.ablation.name} applies to ROAR and IO-ROAR only, "
+                              f"not model={name}")
+        kwargs["ablation"] = cfg.ablation.name
+    return build_model(name, **kwargs)
+
+
+# Settings that may change between a run and its resumption or evaluation: not part of hparams.
+RUN_ONLY_KEYS = ("trainer", "evaluate")
+
+
+def run_hparams(cfg: DictConfig) -> dict:
+    """What a checkpoint records and must match on resume: everything that defines the model,
+    its data and its optimisation (not the trainer's limits or the evaluation options)."""
+    values = OmegaConf.to_container(cfg, resolve=True)
+    return {key: value for key, value in values.items() if key not in RUN_ONLY_KEYS}
+
+
+def task_from_config(cfg: DictConfig, model: StepModel, hparams: dict | None = None) -> AnomalyTask:
+    return AnomalyTask(model, LossWeights(**cfg.loss),
+                       OptimizerSettings(lr=cfg.optimizer.lr, weight_decay=cfg.optimizer.weight_decay),
+                       reset_state=cfg.get("evaluate", {}).get("reset_state", False),
+                       hparams=run_hparams(cfg) if hparams is None else hparams)
+
+
+def data_settings(cfg: DictConfig) -> DataSettings:
+    values = OmegaConf.to_container(cfg.data, resolve=True)
+    preprocess = PreprocessConfig(**values.pop("preprocess"))
+    return DataSettings(root=Path(values.pop("root")), preprocess=preprocess, **values)
+
+
+def datamodule_from_config(cfg: DictConfig, model: StepModel) -> EpisodeDataModule:
+    settings = data_settings(cfg)
+    return EpisodeDataModule(settings, model.camera_trunk if settings.feature_cache else None,
+                             seed=cfg.seed)

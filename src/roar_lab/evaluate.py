@@ -1,0 +1,72 @@
+"""python -m roar_lab.evaluate checkpoint=PATH [data.root=DIR] [reset_state=true]
+
+Scores a trained model: the best-F1 threshold on the validation split (carved from the training
+episodes as in training), then on the test split PR-AUC, F1 at 0.5 and F1 at that threshold.
+Recurrent models run whole episodes in order from a zero state. Prints `pr_auc: <value>` and
+`f1: <value>` and writes all scores to a JSON file.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import hydra
+import numpy as np
+from omegaconf import DictConfig, OmegaConf
+
+from roar_lab.build import datamodule_from_config
+from roar_lab.checkpoints import load_task
+from roar_lab.data.dataset import EpisodeChunkDataset
+from roar_lab.eval.metrics import best_f1_threshold, score
+from roar_lab.eval.runner import run_episodes
+from roar_lab.train import write_json_atomic
+
+
+def evaluate(checkpoint: str | Path, data_root: str | None = None, reset_state: bool = False,
+             device: str = "cpu") -> dict[str, float]:
+    task, cfg, checkpoint_path = load_task(checkpoint, map_location=device)
+    if data_root is not None:
+        cfg = OmegaConf.merge(cfg, {"data": {"root": str(data_root)}})
+    data = datamodule_from_config(cfg, task.model)
+    data.setup("test")
+    scores: dict[str, float] = {"checkpoint": str(checkpoint_path), "reset_state": reset_state}
+    threshold = None
+    for split in ("val", "test"):
+        if not data.splits[split]:
+            continue
+        dataset = EpisodeChunkDataset(data.splits[split], data.settings.eval_chunk_length,
+                                      data._options(0.0))
+        outputs = run_episodes(task.model, dataset, device=device, reset_state=reset_state)
+        labels = np.concatenate([o.failure_labels for o in outputs])
+        probs = np.concatenate([o.failure_probs for o in outputs])
+        scores.update(score(labels, probs).as_dict(f"{split}/"))
+        if split == "val":
+            threshold, best = best_f1_threshold(labels, probs)
+            scores.update({"val/best_threshold": threshold, "val/best_f1": best})
+        elif threshold is not None:
+            scores["test/f1_at_val_threshold"] = score(labels, probs, threshold).f1
+    return scores
+
+
+@hydra.main(version_base="1.3", config_path="../../conf", config_name="evaluate")
+def main(cfg: DictConfig) -> None:
+    scores = evaluate(cfg.checkpoint, cfg.data.root, cfg.reset_state, cfg.device)
+    checkpoint = Path(scores["checkpoint"])
+    default_name = "evaluation_reset_state.json" if cfg.reset_state else "evaluation.json"
+    out = Path(cfg.out) if cfg.out else checkpoint.parent.parent / default_name
+    write_json_atomic(out, scores)
+    for key in ("val/pr_auc", "val/best_threshold", "test/pr_auc", "test/f1",
+                "test/f1_at_val_threshold"):
+        if key in scores:
+            print(f"{key}: {scores[key]:.4f}")
+    if "test/pr_auc" not in scores:
+        print("no test episodes: nothing to score", file=sys.stderr)
+        sys.exit(1)
+    print(f"pr_auc: {scores['test/pr_auc']:.4f}")
+    print(f"f1: {scores['test/f1']:.4f}")
+    print(f"scores written to {out}")
+
+
+if __name__ == "__main__":
+    main()

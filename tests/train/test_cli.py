@@ -1,0 +1,75 @@
+"""The train and evaluate commands end to end on tiny episodes: sweep, scores, evaluation, resume."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from roar_lab.engine import load_checkpoint
+
+
+def run(*args, cwd) -> subprocess.CompletedProcess:
+    result = subprocess.run([sys.executable, *args], capture_output=True, text=True, cwd=cwd)
+    assert result.returncode == 0, result.stderr[-3000:]
+    return result
+
+
+@pytest.fixture(scope="module")
+def sweep(tiny_episodes, tmp_path_factory):
+    work = tmp_path_factory.mktemp("sweep")
+    result = run("-m", "roar_lab.train", "-m", "model=paad,roar", "seed=0", "trainer=smoke",
+                 f"data.root={tiny_episodes}", f"hydra.sweep.dir={work}/multirun", cwd=work)
+    return work / "multirun", result
+
+
+def test_multirun_gives_one_run_folder_per_job(sweep):
+    folder, result = sweep
+    runs = sorted(path.name for path in folder.iterdir() if path.is_dir())
+    assert runs == ["0_paad_none_seed0", "1_roar_none_seed0"]
+    for name in runs:
+        run_dir = folder / name
+        assert (run_dir / ".hydra" / "config.yaml").exists()
+        assert (run_dir / "checkpoints" / "last.ckpt").exists()
+        assert (run_dir / "metrics.jsonl").read_text().strip()
+        scores = json.loads((run_dir / "scores.json").read_text())
+        assert 0.0 <= scores["test/pr_auc"] <= 1.0 and "val/best_threshold" in scores
+    lines = result.stdout.splitlines()
+    assert sum(line.startswith("pr_auc: ") for line in lines) == 2
+    assert sum(line.startswith("f1: ") for line in lines) == 2
+
+
+def test_evaluate_reproduces_the_training_test_scores(sweep, tiny_episodes):
+    run_dir = sweep[0] / "0_paad_none_seed0"
+    result = run("-m", "roar_lab.evaluate", f"checkpoint={run_dir}", cwd=run_dir)
+    lines = dict(line.split(": ", 1) for line in result.stdout.splitlines() if ": " in line)
+    trained = json.loads((run_dir / "scores.json").read_text())
+    assert float(lines["pr_auc"]) == pytest.approx(trained["test/pr_auc"], abs=1e-4)
+    assert float(lines["f1"]) == pytest.approx(trained["test/f1"], abs=1e-4)
+    assert json.loads((run_dir / "evaluation.json").read_text())["test/pr_auc"] == pytest.approx(
+        trained["test/pr_auc"])
+    reset = run("-m", "roar_lab.evaluate", f"checkpoint={sweep[0] / '1_roar_none_seed0'}",
+                "reset_state=true", cwd=run_dir)
+    assert "pr_auc: " in reset.stdout
+
+
+def test_resume_continues_from_the_last_checkpoint(sweep, tiny_episodes):
+    run_dir = sweep[0] / "0_paad_none_seed0"
+    assert load_checkpoint(run_dir / "checkpoints" / "last.ckpt")["epoch"] == 1
+    run("-m", "roar_lab.train", "model=paad", "seed=0", "trainer=smoke", "trainer.max_epochs=2",
+        "trainer.resume=true", f"data.root={tiny_episodes}", f"hydra.run.dir={run_dir}",
+        cwd=run_dir)
+    assert load_checkpoint(run_dir / "checkpoints" / "last.ckpt")["epoch"] == 2
+    epochs = [json.loads(line)["epoch"] for line in
+              (run_dir / "metrics.jsonl").read_text().splitlines()]
+    assert 1 in epochs and max(epochs) >= 1
+
+
+def test_wrong_model_for_a_checkpoint_is_a_clear_error(sweep, tiny_episodes):
+    run_dir = sweep[0] / "0_paad_none_seed0"
+    result = subprocess.run([sys.executable, "-m", "roar_lab.train", "model=roar", "seed=0",
+                             "trainer=smoke", "trainer.resume=true", f"data.root={tiny_episodes}",
+                             f"hydra.run.dir={run_dir}"], capture_output=True, text=True,
+                            cwd=run_dir)
+    assert result.returncode != 0
+    assert "does not fit the model" in result.stderr and "hparam model.name" in result.stderr

@@ -1,0 +1,52 @@
+import numpy as np
+import pytest
+import torch
+
+from configs import compose_train
+from roar_lab.build import datamodule_from_config, model_from_config, task_from_config
+from roar_lab.data.feature_cache import FeatureCache, trunk_key
+
+
+def first_batch(cfg, model):
+    data = datamodule_from_config(cfg, model)
+    data.setup("fit")
+    return data, next(iter(data.train_dataloader()))
+
+
+def test_cached_features_give_the_online_loss(tiny_episodes):
+    overrides = [f"data.root={tiny_episodes}", "data.batch_size=2", "data.window_length=4",
+                 "data.colour_jitter_p=0.0", "model=roar"]
+    torch.manual_seed(0)
+    cached_cfg = compose_train(*overrides, "data.feature_cache=true")
+    model = model_from_config(cached_cfg)
+    task = task_from_config(cached_cfg, model)
+    _, cached = first_batch(cached_cfg, model)
+    _, online = first_batch(compose_train(*overrides, "data.feature_cache=false"), model)
+    assert cached["camera"].shape[-3:] == (64, 4, 5) and online["camera"].shape[-3:] == (3, 240, 320)
+    for key in ("path_image", "lidar", "failure", "occlusion_labels"):
+        torch.testing.assert_close(cached[key], online[key])
+    losses = []
+    for batch in (cached, online):
+        torch.manual_seed(1)  # the same dropout masks
+        losses.append(task.training_step(batch, 0))
+    torch.testing.assert_close(losses[0], losses[1], rtol=1e-5, atol=1e-4)
+
+
+def test_cache_key_follows_the_trunk_and_episodes_invalidate(tiny_episodes):
+    cfg = compose_train(f"data.root={tiny_episodes}")
+    torch.manual_seed(0)
+    model = model_from_config(cfg)
+    data, _ = first_batch(cfg, model)
+    key = trunk_key(model.camera_trunk, data.settings.preprocess)
+    cache = FeatureCache(tiny_episodes, key)
+    episode = data.splits["train"][0].path
+    assert cache.missing(episode, np.array([0]))[0] is False
+    with torch.no_grad():
+        model.camera_trunk.conv.bias.add_(1.0)
+    assert trunk_key(model.camera_trunk, data.settings.preprocess) != key
+    episode.touch()  # a rewritten episode is computed again
+    assert cache.missing(episode, np.zeros(0, np.int64))[0] is True
+    rebuilt = cache.build([episode], {}, model.camera_trunk, data.settings.preprocess)
+    assert rebuilt == data.splits["train"][0].frames
+    with pytest.raises(FileNotFoundError):
+        FeatureCache(tiny_episodes, "0" * 16).features(episode, slice(0, 2), False)
