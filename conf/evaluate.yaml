@@ -1,4 +1,8 @@
 # python -m roar_lab.evaluate checkpoint=PATH [data.root=DIR] [reset_state=true] [out=FILE.json]
+defaults:
+  - override hydra/job_logging: stdout
+  - _self_
+
 checkpoint: ???  # a .ckpt file or a run folder (its best.ckpt)
 data:
   root: null  # default: the training run's data.root
