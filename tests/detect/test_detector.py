@@ -4,6 +4,7 @@ import cv2
 import numpy as np
 import pytest
 import torch
+from omegaconf import OmegaConf
 
 from detect.counting_model import CountingModel, probs_at
 from roar_lab.data.dataset import collate, frame_inputs, stack_frames
@@ -163,10 +164,23 @@ def test_per_topic_updates_and_tick(counting_model, messages):
         detector.update_scan(np.ones(5), 1.3)
 
 
-def test_from_checkpoint_uses_the_loader_and_its_preprocessing(counting_model):
-    preprocess = PreprocessConfig(lidar_clip_m=3.0)
-    detector = Detector.from_checkpoint("run/best.ckpt", loader=lambda path: (counting_model, preprocess))
-    assert detector.model is counting_model and detector.config.preprocess == preprocess
+def run_config(lidar_clip_m: float = 1.85):
+    """The part of a training run's configuration the detector reads."""
+    return OmegaConf.create({"data": {"root": "episodes", "preprocess": {"lidar_clip_m": lidar_clip_m}}})
+
+
+def test_from_checkpoint_uses_the_loader_and_the_run_preprocessing(counting_model):
+    loaded = []
+
+    def loader(path):
+        loaded.append(path)
+        return counting_model, run_config(lidar_clip_m=3.0)
+
+    detector = Detector.from_checkpoint("run/best.ckpt", loader=loader)
+    assert loaded == ["run/best.ckpt"] and detector.model is counting_model
+    assert detector.config.preprocess == PreprocessConfig(lidar_clip_m=3.0)
+    configured = Detector.from_checkpoint("run", DetectorConfig(lidar_beams=541), loader=loader)
+    assert configured.config.lidar_beams == 541
 
 
 def test_real_models_match_the_episode_runner_on_the_shared_preprocessing():

@@ -6,10 +6,10 @@ from collections import Counter
 import numpy as np
 import pytest
 from mcap.reader import make_reader
+from omegaconf import OmegaConf
 
 from detect.counting_model import CountingModel
 from roar_lab.data.episode import TOPIC_CAMERA, TOPIC_FAILURE, TOPIC_LIDAR
-from roar_lab.data.preprocess import PreprocessConfig
 from roar_lab.detect import Detector
 from roar_lab.detect.__main__ import main
 from roar_lab.detect.output_mcap import (DetectorOutputWriter, TOPIC_ALARM, TOPIC_INPUT_ERROR,
@@ -83,7 +83,7 @@ def test_cli_replays_with_the_checkpoint_loader(episodes, tmp_path, monkeypatch,
 
     def load_model(path):
         loaded.append(path)
-        return CountingModel(), PreprocessConfig()
+        return CountingModel(), OmegaConf.create({"data": {"root": ".", "preprocess": {}}})
 
     monkeypatch.setitem(sys.modules, "roar_lab.checkpoints",
                         types.SimpleNamespace(load_model=load_model))

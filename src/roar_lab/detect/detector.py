@@ -18,7 +18,7 @@ import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable
+from typing import Any, Callable
 
 import numpy as np
 import torch
@@ -97,7 +97,7 @@ class _Latest:
     stamp_s: float
 
 
-ModelLoader = Callable[[str | Path], tuple[StepModel, PreprocessConfig]]
+ModelLoader = Callable[[str | Path], tuple[StepModel, Any]]  # (model, run config)
 
 
 class Detector:
@@ -119,15 +119,16 @@ class Detector:
     @classmethod
     def from_checkpoint(cls, path: str | Path, config: DetectorConfig | None = None,
                         loader: ModelLoader | None = None) -> "Detector":
-        """A detector for a trained checkpoint; `loader(path) -> (model, preprocess config)`.
+        """A detector for a trained checkpoint or run folder.
 
-        The default loader is `roar_lab.checkpoints.load_model`. Without `config`, the detector
-        uses the defaults with the checkpoint's pre-processing settings.
+        `loader(path) -> (model, run config)` defaults to `roar_lab.checkpoints.load_model`.
+        Without `config`, the detector uses the defaults with the run's pre-processing settings.
         """
+        from roar_lab.build import data_settings
         if loader is None:
             from roar_lab.checkpoints import load_model as loader
-        model, preprocess = loader(path)
-        config = config or DetectorConfig(preprocess=preprocess)
+        model, run_config = loader(path)
+        config = config or DetectorConfig(preprocess=data_settings(run_config).preprocess)
         return cls(model, config)
 
     @property
