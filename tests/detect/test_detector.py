@@ -82,6 +82,17 @@ def test_missing_inputs_use_the_latest_value_within_the_bound(counting_model, me
     np.testing.assert_allclose(result.failure_probs, probs_at(2), rtol=1e-6)
 
 
+def test_a_refused_tick_outside_autonomous_mode_still_resets(counting_model, messages):
+    jpeg, ranges, path = messages
+    detector = Detector(counting_model)
+    run_steps(detector, messages, [AUTONOMOUS] * 3)
+    with pytest.raises(StaleInputError):
+        detector.step(None, ranges, path, MANUAL, stamp_s=5.0)
+    result = detector.step(jpeg, ranges, path, AUTONOMOUS, stamp_s=5.1)
+    np.testing.assert_allclose(result.failure_probs, probs_at(0), rtol=1e-6)
+    assert not result.alarm
+
+
 def test_a_late_message_counts_from_its_own_stamp(counting_model, messages):
     detector = Detector(counting_model)
     with pytest.raises(StaleInputError) as stale:

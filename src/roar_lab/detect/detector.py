@@ -8,7 +8,9 @@ Rules (docs/review_and_detect.md):
 - an input that gets no new message keeps its latest value up to its staleness bound; past it the
   tick raises `StaleInputError` (on_stale="raise") or runs on the old value and flags the result
   degraded (on_stale="degrade"); an input never received raises `MissingInputError` either way;
-- a message that fails its checks raises a `DetectorInputError` subclass and changes nothing.
+- a message that fails its checks raises a `DetectorInputError` subclass and changes nothing; a
+  stale or missing input leaves the state and the alarm filter as they were (reset outside
+  autonomous mode all the same).
 """
 
 from __future__ import annotations
@@ -168,7 +170,9 @@ class Detector:
 
         stamp_s: the tick's time (default: time.monotonic()); input_stamps_s: the time of a
         message, by input name ("camera", "scan", "path"), when older than the tick. All inputs
-        are checked before any is stored: a failed step changes nothing.
+        are checked before any is stored: an invalid input changes nothing. A stale or missing
+        input raises after this step's good messages are stored, state and alarm filter unchanged
+        (outside autonomous mode they are reset all the same).
         """
         started = time.perf_counter()
         now = _now(stamp_s)
@@ -215,11 +219,11 @@ class Detector:
         if self._drive_mode is None:
             raise MissingInputError(("drive_mode",), {"drive_mode": math.inf},
                                     {"drive_mode": math.inf})
-        ages = self._ages(now)
-        reasons = self._check_staleness(ages)
         autonomous = self._drive_mode == self.config.autonomous_mode
         if not autonomous:
-            self._reset()
+            self._reset()  # before the staleness check: a refused tick outside autonomy resets too
+        ages = self._ages(now)
+        reasons = self._check_staleness(ages)
         outputs = self._run_model()
         if autonomous and self.model.is_recurrent:
             self._state = outputs.next_state
