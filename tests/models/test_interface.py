@@ -62,6 +62,8 @@ def test_sequence_equals_loop_of_steps(name, kwargs):
             torch.testing.assert_close(getattr(sequence, name_), getattr(loop, name_))
     for key, value in loop.aux_losses.items():
         torch.testing.assert_close(sequence.aux_losses[key], value)
+    if state is not None:  # the window's next state is the state after its last frame
+        torch.testing.assert_close(sequence.next_state, state)
 
 
 def test_forward_dispatches_windows_and_steps():

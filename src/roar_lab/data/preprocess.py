@@ -54,9 +54,11 @@ def decode_rgb(jpeg: bytes, config: PreprocessConfig) -> np.ndarray:
 
 
 def normalise_image(rgb: np.ndarray) -> np.ndarray:
-    """(H, W, 3) uint8 RGB -> (3, H, W) float32, ImageNet-normalised."""
-    scaled = rgb.astype(np.float32) * np.float32(1.0 / 255.0)
-    return np.ascontiguousarray(((scaled - IMAGENET_MEAN) / IMAGENET_STD).transpose(2, 0, 1))
+    """(H, W, 3) uint8 RGB -> (3, H, W) float32, ImageNet-normalised: (x / 255 - mean) / std."""
+    image = np.ascontiguousarray(rgb.transpose(2, 0, 1)).astype(np.float32)
+    image *= (1.0 / (255.0 * IMAGENET_STD))[:, None, None]
+    image -= (IMAGENET_MEAN / IMAGENET_STD)[:, None, None]
+    return image
 
 
 def colour_jitter(rgb: np.ndarray, rng: np.random.Generator, config: PreprocessConfig) -> np.ndarray:

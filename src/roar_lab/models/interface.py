@@ -112,6 +112,7 @@ class StepOutputs:
         values["aux_losses"] = {
             key: torch.stack([step.aux_losses[key] for step in steps], dim=1) for key in values["aux_losses"]
         }
+        values["next_state"] = steps[-1].next_state
         return cls(**values)
 
     def unflatten(self, batch: int, length: int) -> "StepOutputs":
