@@ -11,7 +11,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from data_tools.convert.common import ConvertSettings, SourceReport, finished_report, mark_finished
+from data_tools.convert.common import ConvertSettings, SourceJob, SourceReport
 from data_tools.convert.paad import PaadConverter
 from data_tools.convert.rosbag1 import BagConverter
 from data_tools.ros_types import DEFAULT_TOPICS
@@ -66,22 +66,6 @@ def find_inputs(inputs: list[Path], pattern: str) -> list[Path]:
     return found
 
 
-class _Job:
-    """Skip finished inputs, convert the others, remember the finished ones."""
-
-    def __init__(self, converter, settings: ConvertSettings):
-        self.converter, self.settings = converter, settings
-
-    def __call__(self, source: Path) -> SourceReport:
-        if not source.exists():
-            raise FileNotFoundError(f"{source}: no such file")
-        report = finished_report(source, self.settings)
-        if report is None:
-            report = self.converter(source)
-            mark_finished(source, self.settings, report)
-        return report
-
-
 def print_summary(results: list[tuple[Path, SourceReport]], errors: list[tuple[Path, str]]) -> None:
     reports = [report for _, report in results]
     dropped: dict[str, int] = {}
@@ -117,7 +101,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"no inputs matching {pattern} in {', '.join(map(str, args.inputs))}",
               file=sys.stderr)
         return 1
-    outcome = run_batch(_Job(converter_class(settings), settings), sources,
+    outcome = run_batch(SourceJob(converter_class(settings), settings), sources,
                         workers=args.workers, description=f"converting {args.format}")
     print_summary(outcome.results, outcome.errors)
     return 1 if outcome.errors else 0

@@ -159,6 +159,22 @@ def mark_finished(source: Path, settings: ConvertSettings, report: SourceReport)
     os.replace(tmp, manifest)
 
 
+class SourceJob:
+    """Convert one input unless it was finished before; remember it as finished (picklable)."""
+
+    def __init__(self, converter, settings: ConvertSettings):
+        self.converter, self.settings = converter, settings
+
+    def __call__(self, source: Path) -> SourceReport:
+        if not source.exists():
+            raise FileNotFoundError(f"{source}: no such file")
+        report = finished_report(source, self.settings)
+        if report is None:
+            report = self.converter(source)
+            mark_finished(source, self.settings, report)
+        return report
+
+
 # ---- ground-truth sidecars (docs/raw_logs.md) ---------------------------------------------------
 
 def read_truth_csv(path: Path, key_column: str) -> dict[str, np.ndarray]:

@@ -1,8 +1,15 @@
-"""Run one job per input over a batch, with a progress bar; one failing input never stops the rest."""
+"""Run one job per input over a batch, with a progress bar; one failing input never stops the rest.
+
+With several workers the jobs run in spawned processes (`function` must be importable, i.e. not
+defined in a `__main__` script). A worker that dies (killed, out of memory, a crash in native code)
+fails only the inputs it held; the batch reports them and goes on in a fresh pool.
+"""
 
 from __future__ import annotations
 
 import multiprocessing
+from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from typing import Any, Callable, Iterable
 
@@ -15,30 +22,50 @@ class BatchResult:
     errors: list[tuple[Any, str]]
 
 
-def _call(job: tuple[Callable, Any]) -> tuple[Any, Any, str | None]:
-    function, item = job
+def _call(function: Callable, item: Any) -> tuple[Any, str | None]:
     try:
-        return item, function(item), None
+        return function(item), None
     except Exception as error:  # reported per input at the end of the batch
-        return item, None, f"{type(error).__name__}: {error}"
+        return None, f"{type(error).__name__}: {error}"
 
 
 def run_batch(function: Callable[[Any], Any], items: Iterable[Any], workers: int = 1,
               description: str = "") -> BatchResult:
     """Apply `function` to every item (in `workers` processes when > 1), collecting errors."""
     items = list(items)
-    jobs = [(function, item) for item in items]
     outcome = BatchResult(results=[], errors=[])
-    progress = tqdm(total=len(jobs), desc=description, unit="file", disable=None)
-    if workers > 1 and len(jobs) > 1:
-        with multiprocessing.get_context("spawn").Pool(min(workers, len(jobs))) as pool:
-            for item, result, error in pool.imap(_call, jobs):
-                _collect(outcome, item, result, error, progress)
-    else:
-        for job in jobs:
-            _collect(outcome, *_call(job), progress)
-    progress.close()
+    with tqdm(total=len(items), desc=description, unit="file", disable=None) as progress:
+        if workers > 1 and len(items) > 1:
+            _run_in_processes(function, items, min(workers, len(items)), outcome, progress)
+        else:
+            for item in items:
+                _collect(outcome, item, *_call(function, item), progress)
     return outcome
+
+
+def _run_in_processes(function, items, workers, outcome, progress) -> None:
+    """A pool over the pending items; after a worker death the items left unfinished go round
+    again, and one caught in two deaths runs alone, so only the input that kills is failed."""
+    context = multiprocessing.get_context("spawn")
+    suspicion = {index: 0 for index in range(len(items))}
+    while suspicion:
+        alone = [index for index, count in suspicion.items() if count >= 2][:1]
+        batch = alone or list(suspicion)
+        with ProcessPoolExecutor(max_workers=1 if alone else workers, mp_context=context) as pool:
+            futures = {index: pool.submit(_call, function, items[index]) for index in batch}
+            for index, future in futures.items():
+                try:
+                    result, error = future.result()
+                except BrokenProcessPool:
+                    if alone:
+                        del suspicion[index]
+                        _collect(outcome, items[index], None,
+                                 "its worker process died (killed or crashed)", progress)
+                    else:
+                        suspicion[index] += 1
+                    continue
+                del suspicion[index]
+                _collect(outcome, items[index], result, error, progress)
 
 
 def _collect(outcome: BatchResult, item, result, error, progress) -> None:

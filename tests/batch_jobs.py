@@ -1,0 +1,11 @@
+"""Jobs for the batch-runner tests (importable by spawned worker processes)."""
+
+import os
+
+
+def square_or_die(value: int) -> int:
+    if value == 3:
+        os._exit(1)  # a worker killed mid-job
+    if value == 5:
+        raise ValueError("bad input 5")
+    return value * value
