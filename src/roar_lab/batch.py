@@ -1,7 +1,7 @@
 """Run one job per input over a batch, with a progress bar; one failing input never stops the rest.
 
-With several workers the jobs run in spawned processes (`function` must be importable, i.e. not
-defined in a `__main__` script). A worker that dies (killed, out of memory, a crash in native code)
+With several workers the jobs run in worker processes (`function` must be picklable by reference,
+i.e. not defined in a `__main__` script, so that spawned workers find it too). A worker that dies (killed, out of memory, a crash in native code)
 fails only the inputs it held; the batch reports them and goes on in a fresh pool.
 """
 
@@ -14,6 +14,10 @@ from dataclasses import dataclass
 from typing import Any, Callable, Iterable
 
 from tqdm import tqdm
+
+# Fork starts workers in milliseconds; the batch jobs (conversion, labelling) use no threads of
+# their own before forking. Where fork does not exist, spawn.
+START_METHOD = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
 
 
 @dataclass
@@ -46,7 +50,7 @@ def run_batch(function: Callable[[Any], Any], items: Iterable[Any], workers: int
 def _run_in_processes(function, items, workers, outcome, progress) -> None:
     """A pool over the pending items; after a worker death the items left unfinished go round
     again, and one caught in two deaths runs alone, so only the input that kills is failed."""
-    context = multiprocessing.get_context("spawn")
+    context = multiprocessing.get_context(START_METHOD)
     suspicion = {index: 0 for index in range(len(items))}
     while suspicion:
         alone = [index for index, count in suspicion.items() if count >= 2][:1]

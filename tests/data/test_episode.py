@@ -133,7 +133,7 @@ def test_relabel_replaces_only_occlusion(tmp_path):
     frames = [make_frame(i) for i in range(6)]
     path = write_episode(tmp_path / "ep.mcap", metadata(), frames)
     new_label = OcclusionLabel(True, True, "manual", "manual", 0.1, 1.0, 2.0)
-    relabel_episode(path, lambda fs: ([new_label] * len(fs), {"version": "test"}))
+    relabel_episode(path, lambda jpegs, ranges: ([new_label] * len(jpegs), {"version": "test"}))
     reader = EpisodeReader(path)
     assert reader.metadata.labeller == {"version": "test"}
     for read, written in zip(reader.frames(), frames):

@@ -532,20 +532,26 @@ class EpisodeReader:
 
 def relabel_episode(
         path: str | Path,
-        make_labels: Callable[[list[Frame]], tuple[list[OcclusionLabel], dict[str, Any]]],
+        make_labels: Callable[[list[bytes], np.ndarray], tuple[list[OcclusionLabel], dict[str, Any]]],
 ) -> list[OcclusionLabel]:
     """Replace an episode's occlusion labels and labeller metadata, atomically, in place.
 
-    The file is read once; `make_labels` gets the decoded frames and returns one label per frame
-    and the labeller record for the metadata. Every other message is copied byte for byte.
+    The file is read once; `make_labels` gets the frames' JPEG bytes and (N, beams) LiDAR ranges and
+    returns one label per frame and the labeller record for the metadata. Every other message is
+    copied byte for byte.
     """
     path = Path(path)
     with EpisodeReader(path) as reader:
         raw = list(reader.raw_frames())
-        frames = [reader._decode(t, dict(payloads), i) for i, (t, payloads) in enumerate(raw)]
-        labels, labeller = make_labels(frames)
-        if len(labels) != len(frames):
-            raise ValueError(f"{path}: {len(labels)} occlusion labels for {len(frames)} frames")
+        try:
+            jpegs = [CompressedImage.FromString(payloads[TOPIC_CAMERA]).data for _, payloads in raw]
+            ranges = np.stack([np.array(LaserScan.FromString(payloads[TOPIC_LIDAR]).ranges,
+                                        dtype=np.float32) for _, payloads in raw])
+        except (KeyError, ValueError) as error:
+            raise EpisodeFormatError(f"{path}: cannot decode camera or scan: {error}") from error
+        labels, labeller = make_labels(jpegs, ranges)
+        if len(labels) != len(raw):
+            raise ValueError(f"{path}: {len(labels)} occlusion labels for {len(raw)} frames")
         metadata = dataclasses.replace(reader.metadata, labeller=labeller)
     with EpisodeWriter(path, metadata) as writer:
         for label, (log_time, payloads) in zip(labels, raw):

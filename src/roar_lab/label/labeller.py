@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from roar_lab.data.episode import Frame, OcclusionLabel, relabel_episode
+from roar_lab.data.episode import OcclusionLabel, relabel_episode
 from roar_lab.label.overrides import Override, apply_overrides
 from roar_lab.label.rules import OcclusionThresholds, label_frames, labeller_record
 
@@ -59,13 +59,11 @@ class EpisodeLabeller:
     def __call__(self, path: Path) -> OcclusionCounts:
         manual_frames = 0
 
-        def make_labels(frames: list[Frame]) -> tuple[list[OcclusionLabel], dict]:
+        def make_labels(jpegs: list[bytes], ranges: np.ndarray) -> tuple[list[OcclusionLabel], dict]:
             nonlocal manual_frames
             try:
-                ranges = np.stack([frame.lidar_ranges_m for frame in frames])
-                labels, record = label_sequence([frame.jpeg for frame in frames], ranges,
-                                                Path(path).stem, self.thresholds, self.overrides,
-                                                self.overrides_file)
+                labels, record = label_sequence(jpegs, ranges, Path(path).stem, self.thresholds,
+                                                self.overrides, self.overrides_file)
             except ValueError as error:
                 raise ValueError(f"{path}: {error}") from error
             manual_frames = record["manual_frames"]

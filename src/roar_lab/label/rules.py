@@ -80,8 +80,9 @@ def decode_grey_half(jpeg: bytes) -> np.ndarray:
 
 def image_scores(grey: np.ndarray) -> tuple[float, float]:
     """(sharpness, pixel variance): variance of the Laplacian and of the grey values."""
-    sharpness = cv2.Laplacian(grey, cv2.CV_32F).var()
-    return float(sharpness), float(grey.var())
+    _, laplacian_std = cv2.meanStdDev(cv2.Laplacian(grey, cv2.CV_32F))
+    _, grey_std = cv2.meanStdDev(grey)
+    return float(laplacian_std[0, 0] ** 2), float(grey_std[0, 0] ** 2)
 
 
 def camera_occluded(sharpness: np.ndarray, variance: np.ndarray,
