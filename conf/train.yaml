@@ -9,6 +9,9 @@ defaults:
   - experiment: null
 
 seed: 0
+# CPU threads for torch in the training process (null: torch's default, one per core). With data
+# loader workers on a 2-core machine, 1 avoids oversubscribing the cores (much faster).
+torch_threads: null
 horizon: 10  # paper: T = 10 future steps
 # Pretrained camera trunk (torchvision ResNet-18 or visual-navigation checkpoint); null = random
 # initialisation (see docs/training.md, "Camera trunk").

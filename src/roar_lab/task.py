@@ -81,9 +81,8 @@ class AnomalyTask(Module):
             return
         labels = np.concatenate([labels for labels, _ in self._collected])
         probs = np.concatenate([probs for _, probs in self._collected])
-        scores = score(labels, probs)
-        self.log(f"{stage}/pr_auc", scores.pr_auc)
-        self.log(f"{stage}/f1", scores.f1)
+        for name, value in score(labels, probs).as_dict(f"{stage}/").items():
+            self.log(name, value)
         if stage == "val":
             self.val_threshold, best_f1 = best_f1_threshold(labels, probs)
             self.log("val/best_f1", best_f1)

@@ -13,6 +13,7 @@ import os
 from pathlib import Path
 
 import hydra
+import torch
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
@@ -47,6 +48,8 @@ def write_json_atomic(path: Path, payload: dict) -> None:
 
 def train(cfg: DictConfig, run_dir: Path) -> dict[str, float]:
     """Fit, then score the best checkpoint: validation (threshold) and test."""
+    if cfg.get("torch_threads"):
+        torch.set_num_threads(cfg.torch_threads)
     seed_everything(cfg.seed)
     model = model_from_config(cfg)
     task = task_from_config(cfg, model)

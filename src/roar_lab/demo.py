@@ -1,0 +1,71 @@
+"""python -m roar_lab.demo [--out demo_out] : the whole chain on simulated data, on a CPU.
+
+Simulates the `demo` preset as ROS 1 bags, converts and labels them, pretrains the camera trunk on
+the simulator's visual-navigation ground truth, trains ROAR and PAAD (sharing that trunk, so one
+feature cache serves both), and prints their test PR-AUC and F1 side by side. Every stage is the
+project's own command, run as a user would; a re-run skips what is finished.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+MODELS = ("roar", "paad")
+
+
+def run_stage(name: str, *args: str) -> float:
+    print(f"== {name}: python -m {' '.join(args)}", flush=True)
+    start = time.perf_counter()
+    subprocess.run([sys.executable, "-m", *args], check=True)
+    seconds = time.perf_counter() - start
+    print(f"== {name} took {seconds:.0f} s", flush=True)
+    return seconds
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m roar_lab.demo", description=__doc__)
+    parser.add_argument("--out", type=Path, default=Path("demo_out"))
+    parser.add_argument("--preset", default="demo")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--pretrain-steps", type=int, default=40)
+    parser.add_argument("--experiment", default="demo", help="conf/experiment/ preset for training")
+    args = parser.parse_args(argv)
+    out = args.out.resolve()
+    logs, episodes, trunk = out / "logs", out / "episodes", out / "trunk.pt"
+    started = time.perf_counter()
+    run_stage("simulate", "data_tools.simulate", "--preset", args.preset, "--seed", str(args.seed),
+              "--format", "rosbag1", "--out", str(logs), "--quiet")
+    run_stage("convert", "data_tools.convert", "--format", "rosbag1", "--out", str(episodes),
+              str(logs))
+    run_stage("label", "roar_lab.label", str(episodes))
+    if not trunk.exists():
+        run_stage("pretrain camera trunk", "roar_lab.pretrain", "--episodes", str(episodes),
+                  "--out", str(trunk), "--steps", str(args.pretrain_steps), "--seed", str(args.seed))
+    scores = {}
+    for model in MODELS:
+        run_dir = out / "runs" / model
+        if not (run_dir / "scores.json").exists():
+            run_stage(f"train {model}", "roar_lab.train", f"model={model}",
+                      f"experiment={args.experiment}", f"seed={args.seed}",
+                      f"data.root={episodes}", f"camera_trunk={trunk}", f"hydra.run.dir={run_dir}")
+        scores[model] = json.loads((run_dir / "scores.json").read_text())
+    print_table(scores, time.perf_counter() - started)
+    return 0
+
+
+def print_table(scores: dict[str, dict], seconds: float) -> None:
+    positive_rate = next(iter(scores.values())).get("test/positive_rate", float("nan"))
+    print(f"\ntest split (chance PR-AUC = positive rate = {positive_rate:.3f}); {seconds / 60:.1f} min")
+    print(f"{'model':<8}{'PR-AUC':>8}{'F1@0.5':>8}{'F1@val thr':>12}")
+    for model, values in scores.items():
+        print(f"{model:<8}{values['test/pr_auc']:>8.3f}{values['test/f1']:>8.3f}"
+              f"{values.get('test/f1_at_val_threshold', float('nan')):>12.3f}")
+
+
+if __name__ == "__main__":
+    sys.exit(main())
