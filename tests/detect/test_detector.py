@@ -190,8 +190,11 @@ def test_from_checkpoint_uses_the_loader_and_the_run_preprocessing(counting_mode
     detector = Detector.from_checkpoint("run/best.ckpt", loader=loader)
     assert loaded == ["run/best.ckpt"] and detector.model is counting_model
     assert detector.config.preprocess == PreprocessConfig(lidar_clip_m=3.0)
-    configured = Detector.from_checkpoint("run", DetectorConfig(lidar_beams=541), loader=loader)
+    configured = Detector.from_checkpoint(
+        "run", DetectorConfig(lidar_beams=541, preprocess=PreprocessConfig(lidar_clip_m=9.0)),
+        loader=loader)
     assert configured.config.lidar_beams == 541
+    assert configured.config.preprocess == PreprocessConfig(lidar_clip_m=3.0)
 
 
 def test_real_models_match_the_episode_runner_on_the_shared_preprocessing():

@@ -141,7 +141,7 @@ def test_recording_layout_timelines_and_values(roar_run, tmp_path):
     assert tensor["shape"] == [8, 4, 4] and tensor["names"][0] == "head"
     assert "state|path|camera|lidar" in tensor["names"][1]
     assert static[f"{roar}/attention/mean"]["tokens"] == [["state", "path", "camera", "lidar"]]
-    assert static[f"{roar}/failure/probs"]["SeriesLines:names"][0][0] == "p k=0"
+    assert static[f"{roar}/failure/probs"]["SeriesLines:names"][0][0] == "roar: p k=0"
     assert all(norm[0] > 0 for norm in temporal[f"{roar}/state/norm"]["Scalars:scalars"])
     assert len(RrdReader(path).blueprints()) == 1
 

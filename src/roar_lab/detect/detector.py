@@ -15,6 +15,7 @@ Rules (docs/review_and_detect.md):
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import threading
 import time
@@ -69,6 +70,12 @@ class DetectorConfig:
     lidar_beams: int = 1081  # Hokuyo UST-10LX (facts.md)
     autonomous_mode: int = AUTONOMOUS
 
+    def __post_init__(self):
+        if not 0.0 < self.discount < 1.0:
+            raise ValueError(f"discount must be in (0, 1), got {self.discount}")
+        if self.lidar_beams < 1:
+            raise ValueError(f"lidar_beams must be at least 1, got {self.lidar_beams}")
+
 
 @dataclass(frozen=True)
 class DetectorResult:
@@ -119,19 +126,19 @@ class Detector:
         self._lock = threading.Lock()
 
     @classmethod
-    def from_checkpoint(cls, path: str | Path, config: DetectorConfig | None = None,
+    def from_checkpoint(cls, path: str | Path, config: DetectorConfig = DetectorConfig(),
                         loader: ModelLoader | None = None) -> "Detector":
         """A detector for a trained checkpoint or run folder.
 
-        `loader(path) -> (model, run config)` defaults to `roar_lab.checkpoints.load_model`.
-        Without `config`, the detector uses the defaults with the run's pre-processing settings.
+        `loader(path) -> (model, run config)` defaults to `roar_lab.checkpoints.load_model`. The
+        run's pre-processing settings replace `config.preprocess`: the model sees its inputs as
+        in training.
         """
         from roar_lab.build import data_settings
         if loader is None:
             from roar_lab.checkpoints import load_model as loader
         model, run_config = loader(path)
-        config = config or DetectorConfig(preprocess=data_settings(run_config).preprocess)
-        return cls(model, config)
+        return cls(model, dataclasses.replace(config, preprocess=data_settings(run_config).preprocess))
 
     @property
     def needed_inputs(self) -> tuple[str, ...]:

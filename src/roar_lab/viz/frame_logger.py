@@ -90,7 +90,7 @@ class FrameLogger:
             self.log_sensors(prefix, frame)
             self.log_labels(prefix, frame)
         for name, model_outputs in (outputs or {}).items():
-            self.log_outputs(entity(prefix, "models", name), model_outputs)
+            self.log_outputs(entity(prefix, "models", name), model_outputs, name)
 
     def log_sensors(self, prefix: str, frame: Frame) -> None:
         """Camera with the planned path, and the scan (at the current time)."""
@@ -121,22 +121,25 @@ class FrameLogger:
         log(entity(prefix, "labels/occlusion"), rr.Scalars(
             [float(frame.occlusion.camera_occluded), float(frame.occlusion.lidar_occluded)]))
 
-    def log_outputs(self, prefix: str, outputs: FrameOutputs) -> None:
-        """One model's outputs under `prefix` (e.g. "episode_003/models/roar")."""
+    def log_outputs(self, prefix: str, outputs: FrameOutputs, name: str = "") -> None:
+        """One model's outputs under `prefix` (e.g. "episode_003/models/roar"); series names
+        start with `name` (the model's), so that plots of several models tell them apart."""
         log = self.recording.log
         probs = np.asarray(outputs.failure_probs, dtype=np.float64)
-        self._describe_series(entity(prefix, "failure/probs"), [f"p k={k}" for k in range(len(probs))])
-        self._describe_series(entity(prefix, "failure/score"), ["score"])
+        label = f"{name}: " if name else ""
+        self._describe_series(entity(prefix, "failure/probs"),
+                              [f"{label}p k={k}" for k in range(len(probs))])
+        self._describe_series(entity(prefix, "failure/score"), [f"{label}score"])
         log(entity(prefix, "failure/probs"), rr.Scalars(probs))
         log(entity(prefix, "failure/score"), rr.Scalars(float(discounted_score(probs, self.config.discount))))
         if outputs.occlusion_probs is not None:
             self._describe_series(entity(prefix, "occlusion/probs"),
-                                  [f"{sensor} occluded (p)" for sensor in outputs.occlusion_sensors])
+                                  [f"{label}{sensor} occluded (p)" for sensor in outputs.occlusion_sensors])
             log(entity(prefix, "occlusion/probs"), rr.Scalars(np.asarray(outputs.occlusion_probs, dtype=np.float64)))
         if outputs.attention is not None:
             self._log_attention(prefix, outputs.attention, outputs.attention_tokens)
         if outputs.state_norm is not None:
-            self._describe_series(entity(prefix, "state/norm"), ["state norm"])
+            self._describe_series(entity(prefix, "state/norm"), [f"{label}state norm"])
             log(entity(prefix, "state/norm"), rr.Scalars(outputs.state_norm))
 
     def _log_attention(self, prefix: str, attention: np.ndarray, tokens: tuple[str, ...]) -> None:
@@ -177,9 +180,11 @@ def log_epoch_scalars(recording: rr.RecordingStream, epoch: int, scalars: Mappin
 
 
 def open_recording(path: str, application_id: str = "roar_lab", recording_id: str | None = None,
-                   blueprint=None) -> rr.RecordingStream:
-    """A recording stream saving to `path` (.rrd), without the wall-clock `log_time` timeline."""
+                   blueprint=None, grpc_url: str | None = None) -> rr.RecordingStream:
+    """A recording stream saving to `path` (.rrd), without the wall-clock `log_time` timeline;
+    with `grpc_url` (a viewer's "rerun+http://HOST:PORT/proxy"), streaming there as well."""
     recording = rr.RecordingStream(application_id, recording_id=recording_id)
     recording.set_log_time_enabled(False)
-    recording.save(path, default_blueprint=blueprint)
+    sinks = [rr.FileSink(path)] + ([rr.GrpcSink(grpc_url)] if grpc_url else [])
+    recording.set_sinks(*sinks, default_blueprint=blueprint)
     return recording

@@ -59,18 +59,22 @@ class FrameOutputs:
 
 @torch.no_grad()
 def model_frame_outputs(model: StepModel, frames: Sequence[Frame], config: PreprocessConfig,
-                        reset_state: bool = False) -> list[FrameOutputs]:
+                        reset_state: bool = False,
+                        camera_features: np.ndarray | None = None) -> list[FrameOutputs]:
     """Run `model` (eval mode) over `frames` in order from the zero state, one frame per step.
 
     Uses the shared pre-processing path and the episode runner; one frame per call gives the
-    state (and its norm) after every frame.
+    state (and its norm) after every frame. `camera_features` (N, 64, 4, 5), the frozen trunk's
+    outputs for the frames (e.g. from the feature cache), replace decoding and encoding the images.
     """
     model.eval()
     device = next(model.parameters()).device
     state, per_frame = None, []
-    for frame in frames:
-        batch = {name: tensor.to(device) for name, tensor in
-                 collate([stack_frames([frame_inputs(frame, config)])]).items()}
+    for index, frame in enumerate(frames):
+        inputs = frame_inputs(frame, config, with_camera=camera_features is None)
+        if camera_features is not None:
+            inputs["camera"] = np.asarray(camera_features[index], dtype=np.float32)
+        batch = {name: tensor.to(device) for name, tensor in collate([stack_frames([inputs])]).items()}
         outputs = run_chunk(model, batch, state, reset_state)
         state = outputs.next_state
         per_frame.append(_single_frame_outputs(outputs, state))

@@ -1,11 +1,14 @@
 """The review's library side: several models on the same frames, selected frames, occlusion sweeps.
 
 `python -m roar_lab.review` parses its arguments, builds the models and the recording, and calls
-these two functions once per episode.
+these two functions once per episode. Each model runs with its own run's pre-processing settings,
+and optionally in reset-state mode (every frame from the zero state), so ROAR and reset-state ROAR
+from one checkpoint sit side by side (paper Fig. 4).
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 from typing import Mapping, Sequence
 
 import numpy as np
@@ -23,39 +26,49 @@ from roar_lab.viz.synthetic_occlusion import SyntheticOcclusion, occlude_last
 SWEEP_TIMELINE = "occluded_frames"
 
 
-def run_models(models: Mapping[str, StepModel], frames: Sequence[Frame],
-               preprocess: PreprocessConfig) -> dict[str, list[FrameOutputs]]:
-    return {name: model_frame_outputs(model, frames, preprocess) for name, model in models.items()}
+@dataclass(frozen=True)
+class ReviewModel:
+    """A model as the review runs it: its run's pre-processing, optionally in reset-state mode."""
+
+    model: StepModel
+    preprocess: PreprocessConfig = field(default_factory=PreprocessConfig)
+    reset_state: bool = False
+
+
+def run_models(models: Mapping[str, ReviewModel], frames: Sequence[Frame]
+               ) -> dict[str, list[FrameOutputs]]:
+    return {name: model_frame_outputs(entry.model, frames, entry.preprocess, entry.reset_state)
+            for name, entry in models.items()}
 
 
 def log_episode_review(logger: FrameLogger, prefix: str, frames: Sequence[Frame],
-                       models: Mapping[str, StepModel], preprocess: PreprocessConfig,
-                       selection: SelectionConfig | None = None) -> list[FrameRange]:
+                       models: Mapping[str, ReviewModel],
+                       selection: SelectionConfig | None = None) -> dict[str, list[FrameRange]]:
     """Every model over the whole episode; log all frames, or only the selected ones.
 
     With `selection`, each model's events are selected and the union of their frames is logged
-    (at their own frame indices); the events are returned, highest error first.
+    (at their own frame indices); returns each model's events, highest error first ({} without
+    a selection).
     """
-    outputs = run_models(models, frames, preprocess)
-    ranges: list[FrameRange] = []
+    outputs = run_models(models, frames)
+    events: dict[str, list[FrameRange]] = {}
     shown = np.arange(len(frames))
     if selection is not None:
         labels = np.stack([frame.failure for frame in frames])
         occluded = np.array([[f.occlusion.camera_occluded, f.occlusion.lidar_occluded] for f in frames])
-        for per_frame in outputs.values():
+        for name, per_frame in outputs.items():
             probs = np.stack([o.failure_probs for o in per_frame])
-            ranges += select_frames(probs, labels, occluded, selection)
-        ranges.sort(key=lambda event: -event.error)
-        shown = frames_to_show(ranges)
+            events[name] = select_frames(probs, labels, occluded, selection)
+        shown = frames_to_show([event for ranges in events.values() for event in ranges])
     for index in shown:
         logger.log_frame(prefix, int(index), frames[index],
                          {name: per_frame[index] for name, per_frame in outputs.items()})
-    return ranges
+    return events
 
 
 def log_occlusion_sweep(logger: FrameLogger, prefix: str, clip: Sequence[Frame],
-                        models: Mapping[str, StepModel], preprocess: PreprocessConfig,
-                        ks: Sequence[int], occlusion: SyntheticOcclusion = SyntheticOcclusion(),
+                        models: Mapping[str, ReviewModel], ks: Sequence[int],
+                        occlusion: SyntheticOcclusion = SyntheticOcclusion(),
                         source: Frame | None = None) -> dict[str, np.ndarray]:
     """For each k, the clip with its last k frames occluded, run from the zero state (Fig. 5).
 
@@ -67,7 +80,7 @@ def log_occlusion_sweep(logger: FrameLogger, prefix: str, clip: Sequence[Frame],
     for k in ks:
         frames = occlude_last(clip, k, occlusion, source)
         sweep_prefix = entity(prefix, f"occluded_last_{k:02d}")
-        outputs = run_models(models, frames, preprocess)
+        outputs = run_models(models, frames)
         for index, frame in enumerate(frames):
             logger.log_frame(sweep_prefix, index, frame,
                              {name: per_frame[index] for name, per_frame in outputs.items()})
