@@ -26,7 +26,7 @@ import numpy as np
 
 from data_tools.simulate import generate, get_preset
 
-CENTRE_CONE_DEG = 30.0  # the heuristics look at beams within +-30 degrees of straight ahead
+CENTRE_CONE_DEG = 10.0  # the heuristics look at beams within +-10 degrees of straight ahead
 
 
 def digest(folder: Path) -> dict[str, str]:
@@ -45,7 +45,7 @@ def determinism(work: Path) -> None:
           f"seed 1 differs in {differing}/{sum(n.endswith('.bag') for n in a)} bags")
 
 
-def simulate_and_convert(preset: str, seed: int, fmt: str, work: Path) -> Path:
+def simulate_and_convert(preset: str, seed: int, fmt: str, work: Path, workers: int) -> Path:
     raw, episodes = work / f"raw_{preset}_{fmt}", work / f"episodes_{preset}_{fmt}"
     start = time.perf_counter()
     generate(preset, seed, fmt, raw, overwrite=True, progress=True)
@@ -54,7 +54,7 @@ def simulate_and_convert(preset: str, seed: int, fmt: str, work: Path) -> Path:
         [str(raw / f"{s}_set" / f"labeled_data_{s}.csv") for s in ("train", "test")]
     start = time.perf_counter()
     subprocess.run([sys.executable, "-m", "data_tools.convert", "--format", fmt, "--out",
-                    str(episodes), "--overwrite", *inputs], check=True)
+                    str(episodes), "--overwrite", "--workers", str(workers), *inputs], check=True)
     print(f"converted in {time.perf_counter() - start:.0f} s")
     return episodes
 
@@ -152,12 +152,15 @@ def main() -> None:
     parser.add_argument("--format", choices=("rosbag1", "paad"), default="rosbag1")
     parser.add_argument("--work", type=Path, default=None, help="working folder (default: temp)")
     parser.add_argument("--skip-determinism", action="store_true")
+    parser.add_argument("--convert-workers", type=int, default=1,
+                        help="processes for the converter (default 1)")
     args = parser.parse_args()
     work = args.work or Path(tempfile.mkdtemp(prefix="simreport-"))
     work.mkdir(parents=True, exist_ok=True)
     if not args.skip_determinism:
         determinism(work)
-    episodes = simulate_and_convert(args.preset, args.seed, args.format, work)
+    episodes = simulate_and_convert(args.preset, args.seed, args.format, work,
+                                    args.convert_workers)
     splits = load_split_arrays(episodes)
     label_statistics(args.preset, splits)
     labeller_agreement(splits)

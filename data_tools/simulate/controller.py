@@ -28,6 +28,7 @@ LEAF_FILTER_M = 0.3  # returns closer than this are ignored (leaves brushing the
 OBSTACLE_LOOKAHEAD_M = 2.5
 OBSTACLE_CORRIDOR_M = 0.22  # in-lane points within this of the centre line can be obstacles
 SOLID_CELL_POINTS = 4  # returns in a 10 cm cell that make it solid
+MIN_OBSTACLE_WIDTH_M = 0.06
 PASSING_MARGIN_M = 0.03
 MAX_OFFSET_M = LANE_HALF_WIDTH_M - BODY_HALF_WIDTH_M - 0.02
 
@@ -125,8 +126,9 @@ class Controller:
     def _obstacle(self, along, lateral) -> Obstacle | None:
         """The nearest solid thing between the rows: a dense cluster of returns.
 
-        Leaves in the scan plane give scattered returns; a rock, a box or a weed clump fills
-        cells of 10 cm with several returns each.
+        Leaves in the scan plane give scattered returns or a short dense patch a few centimetres
+        wide; a rock, a box or a weed clump fills cells of 10 cm with several returns each, over
+        a width of at least MIN_OBSTACLE_WIDTH_M.
         """
         sel = (along > 0.05) & (along < OBSTACLE_LOOKAHEAD_M) & \
             (np.abs(lateral) < OBSTACLE_CORRIDOR_M)
@@ -139,8 +141,12 @@ class Controller:
         if not solid.any():
             return None
         u, w = u[solid], w[solid]
-        near = u < u.min() + 0.3
-        return Obstacle(float(u.min()), float(w[near].min()), float(w[near].max()))
+        band = np.floor((u - u.min()) / 0.3).astype(int)
+        for b in np.unique(band):
+            near = band == b
+            if w[near].max() - w[near].min() >= MIN_OBSTACLE_WIDTH_M:
+                return Obstacle(float(u[near].min()), float(w[near].min()), float(w[near].max()))
+        return None
 
     def _plan(self, obstacle: Obstacle | None) -> Command:
         speed, blocked = REFERENCE_SPEED_M_S, False

@@ -208,7 +208,8 @@ class LogSimulation:
         front = s.x + BODY_FRONT_M * np.cos(s.yaw)
         hz = self.world.hazards
         ahead = [i for i in self.world.hazards_ahead(front) if hz.kind[i] in OBSTACLE_KINDS]
-        distance = float(hz.x[ahead[0]] - hz.radius[ahead[0]] - front) if ahead else float("inf")
+        distance = max(float(hz.x[ahead[0]] - hz.radius[ahead[0]] - front), 0.0) if ahead \
+            else float("inf")
         return Truth(
             camera_occluded=occlusion.lens is not None,
             lidar_occluded=occlusion.lidar is not None,

@@ -78,7 +78,7 @@ def draw_field(rng: np.random.Generator) -> FieldParams:
     low_sun_ahead = sun_elevation < np.radians(30) and abs(sun_azimuth) < np.radians(35)
     return FieldParams(
         stalk_height_m=stalk_height,
-        lowest_leaf_m=rng.uniform(0.15, 0.4),
+        lowest_leaf_m=rng.uniform(0.2, 0.45),
         leaves_per_stalk=int(rng.integers(5, 9)),
         gap_rate_per_m=rng.uniform(0.015, 0.05),
         lean_fraction=rng.uniform(0.03, 0.12),
@@ -170,12 +170,11 @@ class RowWorld:
         return factor
 
     def hazards_ahead(self, x: float, lateral_m: float = LANE_HALF_WIDTH_M) -> np.ndarray:
-        """Indices of hazards in the lane whose near edge is ahead of x, nearest first."""
+        """Indices of hazards in the lane not yet passed at x (far edge ahead), nearest first."""
         hz = self.hazards
-        near_edge = hz.x - hz.radius
-        mask = (near_edge > x) & (np.abs(hz.y) < lateral_m)
+        mask = (hz.x + hz.radius > x) & (np.abs(hz.y) < lateral_m)
         index = np.flatnonzero(mask)
-        return index[np.argsort(near_edge[index])]
+        return index[np.argsort(hz.x[index] - hz.radius[index], kind="stable")]
 
 
 def build_row(field: FieldParams, length_m: float, hazard_scale: float,
@@ -245,7 +244,9 @@ def _make_leaves(field: FieldParams, stalks: Stalks, rng) -> Leaves:
     # Corn leaves alternate on two sides of the stalk, in a plane mostly across the row.
     plane = np.pi / 2 + rng.normal(0.0, 0.5, len(stalks.x))
     azimuth = plane[owner] + np.pi * (rank % 2) + rng.normal(0.0, 0.3, n)
-    length = rng.uniform(0.35, 0.9, n) * np.where(base_z > 1.2, 0.8, 1.0)
+    # Low leaves are the oldest: shorter (broken, dried); the top ones are a little shorter too.
+    length = rng.uniform(0.35, 0.9, n) * np.clip(base_z / 0.6, 0.45, 1.0) \
+        * np.where(base_z > 1.2, 0.8, 1.0)
     rise = rng.uniform(0.25, 0.8, n)
     droop = rng.uniform(0.5, 1.2, n)
     width = rng.uniform(0.04, 0.085, n)
