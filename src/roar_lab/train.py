@@ -18,17 +18,20 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
 from roar_lab.build import datamodule_from_config, model_from_config, task_from_config
+from roar_lab.data.datamodule import EpisodeDataModule
 from roar_lab.engine import EarlyStopping, ModelCheckpoint, Trainer, seed_everything
+from roar_lab.viz.callback import diagnostics_from_config
 
 SCORE_KEYS = ("pr_auc", "f1", "best_threshold", "f1_at_val_threshold")
 
 
-def make_trainer(cfg: DictConfig, run_dir: Path) -> Trainer:
+def make_trainer(cfg: DictConfig, run_dir: Path, data: EpisodeDataModule) -> Trainer:
     settings = cfg.trainer
     callbacks = [ModelCheckpoint(dirpath=run_dir / "checkpoints", monitor="val/pr_auc", mode="max")]
     if settings.early_stopping_patience:
         callbacks.append(EarlyStopping(monitor="val/pr_auc", mode="max",
                                        patience=settings.early_stopping_patience))
+    callbacks += diagnostics_from_config(cfg, data)
     return Trainer(max_epochs=settings.max_epochs, max_steps=settings.max_steps,
                    accelerator=settings.accelerator, precision=str(settings.precision),
                    gradient_clip_val=settings.gradient_clip_val, callbacks=callbacks,
@@ -54,7 +57,7 @@ def train(cfg: DictConfig, run_dir: Path) -> dict[str, float]:
     model = model_from_config(cfg)
     task = task_from_config(cfg, model)
     data = datamodule_from_config(cfg, model)
-    trainer = make_trainer(cfg, run_dir)
+    trainer = make_trainer(cfg, run_dir, data)
     trainer.fit(task, data)
     best = "best" if (run_dir / "checkpoints" / "best.ckpt").exists() else "last"
     scores = {key: value for key, value in trainer.validate(task, data, ckpt_path=best).items()
@@ -63,7 +66,8 @@ def train(cfg: DictConfig, run_dir: Path) -> dict[str, float]:
         scores.update({key: value for key, value in trainer.test(task, data).items()
                        if key.startswith("test/")})
     scores["checkpoint"] = str(run_dir / "checkpoints" / f"{best}.ckpt")
-    write_json_atomic(run_dir / "scores.json", scores)
+    if trainer.is_global_zero:
+        write_json_atomic(run_dir / "scores.json", scores)
     return scores
 
 
@@ -81,8 +85,9 @@ def print_scores(scores: dict) -> None:
 def main(cfg: DictConfig) -> float:
     run_dir = Path(HydraConfig.get().runtime.output_dir)
     scores = train(cfg, run_dir)
-    print(f"run folder: {run_dir}")
-    print_scores(scores)
+    if int(os.environ.get("RANK", 0)) == 0:
+        print(f"run folder: {run_dir}")
+        print_scores(scores)
     return float(scores.get("test/pr_auc", scores.get("val/pr_auc", float("nan"))))
 
 

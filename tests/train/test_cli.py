@@ -1,6 +1,7 @@
 """The train and evaluate commands end to end on tiny episodes: sweep, scores, evaluation, resume."""
 
 import json
+import os
 import subprocess
 import sys
 
@@ -73,3 +74,17 @@ def test_wrong_model_for_a_checkpoint_is_a_clear_error(sweep, tiny_episodes):
                             cwd=run_dir)
     assert result.returncode != 0
     assert "does not fit the model" in result.stderr and "hparam model.name" in result.stderr
+
+
+def test_two_process_ddp_training_on_cpu(tiny_episodes, tmp_path):
+    run_dir = tmp_path / "ddp"
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    result = subprocess.run([sys.executable, "-m", "torch.distributed.run", "--standalone",
+                             "--nproc_per_node", "2",
+                             "-m", "roar_lab.train",
+                             "model=paad", "trainer=smoke", f"data.root={tiny_episodes}",
+                             f"hydra.run.dir={run_dir}"], capture_output=True, text=True,
+                            cwd=tmp_path, env=env, timeout=300)
+    assert result.returncode == 0, result.stderr[-3000:]
+    assert sum(line.startswith("pr_auc: ") for line in result.stdout.splitlines()) == 1
+    assert (run_dir / "scores.json").exists() and (run_dir / "checkpoints" / "last.ckpt").exists()

@@ -19,7 +19,7 @@ from roar_lab.data.feature_cache import FeatureCache, trunk_key
 from roar_lab.data.preprocess import PreprocessConfig
 from roar_lab.data.windows import (EpisodeInfo, RebalancedSampler, make_windows, read_episode_info,
                                    split_validation)
-from roar_lab.engine import DataModule
+from roar_lab.engine import DataModule, distributed
 
 
 @dataclass
@@ -79,9 +79,13 @@ class EpisodeDataModule(DataModule):
                     flipped.setdefault(self.splits["train"][window.episode].path, set()).update(frames)
         paths = [info.path for split in self.splits.values() for info in split]
         device = next(self.camera_trunk.parameters()).device.type
+        if distributed.is_active() and torch.distributed.get_rank() != 0:
+            distributed.barrier()  # rank 0 builds the cache; the others read it
+            return
         self.cache.build(paths, {path: np.array(sorted(frames), dtype=np.int64)
                                  for path, frames in flipped.items()},
                          self.camera_trunk, config, device=device)
+        distributed.barrier()
 
     def _options(self, jitter: float) -> SampleOptions:
         return SampleOptions(config=self.settings.preprocess, colour_jitter_p=jitter,
