@@ -5,6 +5,7 @@ defaults:
   - data: default
   - trainer: default
   - optimizer: adam
+  - callbacks: default
   - _self_
   - experiment: null
 

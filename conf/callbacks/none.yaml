@@ -1,0 +1,3 @@
+# No training diagnostics recording.
+diagnostics:
+  enabled: false
