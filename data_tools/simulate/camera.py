@@ -28,6 +28,7 @@ MIP_DISTANCES_M = (2.5, 7.0)  # soil sampled from sharper to blurrier tiles beyo
 JPEG_QUALITY = 85
 DEPTH_SLABS_M = np.array([1.0, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0, 6.5, 8.0, 10.0, 13.0, 17.0, 22.0])
 COLOUR_STEP = 6  # stalk and leaf colours are quantised to this for batched drawing
+DEEP_MUD_DRAG = 0.7  # mud this deep shows standing water (and usually gets the robot stuck)
 # Pixel (u, v, 1) to the direction of its ray in the robot body frame (x forward, y left, z up).
 PIXEL_TO_BODY = np.array([[0.0, 0.0, 1.0], [-1.0 / FOCAL_PX, 0.0, CX / FOCAL_PX],
                           [0.0, -1.0 / FOCAL_PX, CY / FOCAL_PX]])
@@ -241,20 +242,22 @@ class Camera:
         colour = np.concatenate([stalk_colour, leaf_colour]).reshape(-1, 3) // COLOUR_STEP
         far_first = _slab(depth)
         key = ((far_first * 3 + kind) * 64 + colour[:, 0]) * 4096 + colour[:, 1] * 64 + colour[:, 2]
-        groups, member = np.unique(key, return_inverse=True)
+        groups, first, member = np.unique(key, return_index=True, return_inverse=True)
         order = np.argsort(member, kind="stable")
-        bounds = np.searchsorted(member[order], np.arange(len(groups) + 1))
+        bounds = np.searchsorted(member[order], np.arange(len(groups) + 1)).tolist()
+        group_bgr = (colour[first] * COLOUR_STEP + COLOUR_STEP // 2).tolist()
+        group_aa = (depth[first] < 3.0).tolist()
+        group_slab = (groups // (3 * 64 * 4096)).tolist()
         hazard_slab = _slab(hazard_depth)
         current_slab = -1
-        for g, group_key in enumerate(groups):
-            slab = int(group_key // (3 * 64 * 4096))
-            if slab != current_slab:
-                self._draw_hazards(image, proj, hazard_index[hazard_slab == current_slab])
-                current_slab = slab
-            members = order[bounds[g]:bounds[g + 1]]
-            bgr = tuple(int(c * COLOUR_STEP + COLOUR_STEP // 2) for c in colour[members[0]])
-            line = cv2.LINE_AA if depth[members[0]] < 3.0 else cv2.LINE_8
-            cv2.fillPoly(image, [polygons[i] for i in members], bgr, line)
+        for g in range(len(groups)):
+            if group_slab[g] != current_slab:
+                between = (hazard_slab >= current_slab) & (hazard_slab < group_slab[g])
+                self._draw_hazards(image, proj, hazard_index[between])
+                current_slab = group_slab[g]
+            members = order[bounds[g]:bounds[g + 1]].tolist()
+            cv2.fillPoly(image, [polygons[i] for i in members], group_bgr[g],
+                         cv2.LINE_AA if group_aa[g] else cv2.LINE_8)
         self._draw_hazards(image, proj, hazard_index[hazard_slab >= current_slab])
 
     def _draw_hazards(self, image, proj: Projector, index: np.ndarray) -> None:
@@ -411,7 +414,7 @@ def _draw_mud(image, proj: Projector, hz, i: int, shade: float) -> None:
         ox, oy = rng.uniform(-0.5, 0.5, 2)
         uv, depth = _ground_ellipse(proj, hz.x[i] + ox * hz.radius[i], hz.y[i] + oy * hz.width[i],
                                     hz.radius[i] * 0.3, hz.width[i] * 0.25, z=0.003, points=12)
-        if hz.drag[i] > 0.5 and (depth > NEAR_PLANE_M).all():
+        if hz.drag[i] > DEEP_MUD_DRAG and (depth > NEAR_PLANE_M).all():
             cv2.fillPoly(image, [_to_int(uv)], _scaled((150, 140, 130), shade), cv2.LINE_AA)
 
 
