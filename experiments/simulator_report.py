@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import hashlib
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -50,11 +51,12 @@ def simulate_and_convert(preset: str, seed: int, fmt: str, work: Path, workers: 
     start = time.perf_counter()
     generate(preset, seed, fmt, raw, overwrite=True, progress=True)
     print(f"simulated {preset} ({fmt}) in {time.perf_counter() - start:.0f} s")
+    shutil.rmtree(episodes, ignore_errors=True)  # no episodes of an earlier report
     inputs = [str(raw)] if fmt == "rosbag1" else \
         [str(raw / f"{s}_set" / f"labeled_data_{s}.csv") for s in ("train", "test")]
     start = time.perf_counter()
     subprocess.run([sys.executable, "-m", "data_tools.convert", "--format", fmt, "--out",
-                    str(episodes), "--overwrite", "--workers", str(workers), *inputs], check=True)
+                    str(episodes), "--workers", str(workers), *inputs], check=True)
     print(f"converted in {time.perf_counter() - start:.0f} s")
     return episodes
 

@@ -24,6 +24,7 @@ SCAN_TIME_S = 0.025  # 40 Hz scanner
 RANGE_NOISE_M = 0.012
 DROPOUT_RATE = 0.003  # beams on a surface whose echo is too weak: the sensor reports 0
 BEAM_ANGLES = ANGLE_MIN + np.arange(N_BEAMS) * ANGLE_INCREMENT
+CENTRE_BEAMS = np.abs(BEAM_ANGLES) <= np.radians(107.5) + 1e-9  # paper: the centre 215 degrees
 WINDOW_BEHIND_M, WINDOW_AHEAD_M = 4.0, RANGE_MAX_M
 
 

@@ -29,6 +29,10 @@ END_BEYOND_ROW_M = 1.2  # the log stops once the robot is this far into the head
 MANUAL_STEPS = (6, 18)  # take-over and reset, in logged steps
 STUCK_STEPS, STUCK_DISTANCE_M = 3, 0.08  # this little progress over 3 steps is stuck
 RESET_CLEARANCE_M = (0.7, 1.2)  # the robot is put down clear of hazards behind and ahead
+# The LiDAR also counts as occluded when the robot is inside vegetation (or against an obstacle)
+# that blocks most of its view: the median of the exact ranges over the centre 215 degrees is
+# below this (the paper's occlusion criterion, applied to the scene rather than the measurement).
+LIDAR_BLOCKED_M = 0.3
 # Things that count as "an obstacle ahead" in the ground truth (pebbles do not).
 OBSTACLE_KINDS = [i for i, k in enumerate(HAZARDS) if k.name != "pebble"]
 # Logs start on a summer afternoon; field (day) d of a split is day d after its split's first day.
@@ -134,7 +138,8 @@ class LogSimulation:
             light = self.lighting.step()
             autonomous = manual_left == 0
             sensed = autonomous or render_manual
-            jpeg, ranges = self._sense(index, occlusion, light) if sensed else (None, None)
+            jpeg, ranges, blocked = self._sense(index, occlusion, light) if sensed \
+                else (None, None, False)
             plan, failure = None, None
             if autonomous:
                 command = self.controller.step(ranges, self.robot.state.odometry)
@@ -143,7 +148,7 @@ class LogSimulation:
                 failure = pending.cause if pending else self._stuck(trail, command.v)
             yield Step(index, step_stamp_ns(self.spec.start_ns, index), autonomous,
                        run if autonomous else -1, failure, jpeg, ranges, plan,
-                       self._truth(occlusion))
+                       self._truth(occlusion, blocked))
             frames += autonomous
             if frames >= self.spec.frame_budget:
                 return
@@ -165,20 +170,23 @@ class LogSimulation:
                 if manual_left == 0:
                     self.controller.reset(self.robot.state.odometry)
 
-    def _sense(self, index: int, occlusion: Occlusion, light) -> tuple[bytes, np.ndarray]:
+    def _sense(self, index: int, occlusion: Occlusion, light) -> tuple[bytes, np.ndarray, bool]:
+        """JPEG, scan, and whether vegetation or an obstacle blocks the LiDAR's view."""
         rng = np.random.default_rng([*self.sensor_key, index])
         s = self.robot.state
         pitch = s.pitch + s.bump
         scan_pose = lidar.ScanPose(s.x + LIDAR_X_M * np.cos(s.yaw), s.y + LIDAR_X_M * np.sin(s.yaw),
                                    LIDAR_HEIGHT_M, s.yaw, pitch, s.roll)
-        ranges = lidar.measure(lidar.cast(self.world.lidar_circles, scan_pose), rng)
+        exact = lidar.cast(self.world.lidar_circles, scan_pose)
+        blocked = bool(np.median(exact[lidar.CENTRE_BEAMS]) < LIDAR_BLOCKED_M)
+        ranges = lidar.measure(exact, rng)
         if occlusion.lidar is not None:
             ranges = occlusion.lidar.apply(ranges, rng)
         image = self.camera.render(CameraPose(s.x, s.y, CAMERA_HEIGHT_M, s.yaw, pitch, s.roll),
                                    light, rng)
         if occlusion.lens is not None:
             image = occlusion.lens.apply(image, occlusion.lens_age)
-        return encode_jpeg(self.camera.add_noise(image, rng)), ranges
+        return encode_jpeg(self.camera.add_noise(image, rng)), ranges, blocked
 
     def _stuck(self, trail: deque, v_cmd: float) -> str | None:
         if len(trail) <= STUCK_STEPS or v_cmd < 0.2:
@@ -203,7 +211,7 @@ class LogSimulation:
         self.robot.place(x, self.physics_rng.normal(0, 0.02), self.physics_rng.normal(0, 0.02))
         return True
 
-    def _truth(self, occlusion: Occlusion) -> Truth:
+    def _truth(self, occlusion: Occlusion, lidar_blocked: bool) -> Truth:
         s = self.robot.state
         front = s.x + BODY_FRONT_M * np.cos(s.yaw)
         hz = self.world.hazards
@@ -212,7 +220,7 @@ class LogSimulation:
             else float("inf")
         return Truth(
             camera_occluded=occlusion.lens is not None,
-            lidar_occluded=occlusion.lidar is not None,
+            lidar_occluded=occlusion.lidar is not None or lidar_blocked,
             obstacle_distance_m=distance,
             heading_rad=float(s.yaw),
             distance_ratio=float((LANE_HALF_WIDTH_M - s.y) / ROW_SPACING_M),
