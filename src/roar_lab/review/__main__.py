@@ -1,0 +1,115 @@
+"""python -m roar_lab.review EPISODES... --checkpoint CKPT [--checkpoint CKPT2 ...] --out FILE.rrd
+
+Runs each model (a .ckpt or a run folder; `--reset-state CKPT` adds a checkpoint run in reset-state
+mode) over the episodes (files or folders) from the zero state and writes one Rerun recording with
+the models side by side on the same frames: every frame, or with `--select interesting` the true
+failures, false alarms, misses and occlusions, ranked by error, top K of each with context frames.
+`--synthetic-occlusion 0,1,2,4,8` adds a sweep per episode (the last k frames of a clip occluded).
+`--serve` also streams to a web viewer bound to 127.0.0.1 and keeps it up until Ctrl-C.
+"""
+
+from __future__ import annotations
+
+import argparse
+from contextlib import nullcontext
+
+from roar_lab.data.episode import EpisodeReader
+from roar_lab.detect.flags import add_flags, from_flags
+from roar_lab.detect.replay import episode_files
+from roar_lab.review.models import ModelSpec, load_review_models
+from roar_lab.review.session import (ReviewSettings, SweepSettings, episodes_of, review_blueprint,
+                                     review_episode)
+from roar_lab.review.viewer import LoopbackViewer, serve_until_interrupted, stop_on_terminate
+from roar_lab.viz.frame_logger import FrameLogger, FrameLoggerConfig, open_recording
+from roar_lab.viz.selection import SelectionConfig
+from roar_lab.viz.synthetic_occlusion import SyntheticOcclusion
+
+
+def ks_list(text: str) -> tuple[int, ...]:
+    try:
+        return tuple(int(part) for part in text.split(",") if part.strip())
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected integers like 0,1,2,4, got {text!r}") from None
+
+
+def make_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="python -m roar_lab.review", allow_abbrev=False,
+                                     description="Trained models side by side on episodes, in Rerun.")
+    parser.add_argument("episodes", nargs="+", help="episode files or folders of episodes")
+    parser.add_argument("--checkpoint", dest="models", action="append", type=ModelSpec,
+                        metavar="CKPT", help="a trained checkpoint (.ckpt) or run folder; repeatable")
+    parser.add_argument("--reset-state", dest="models", action="append", metavar="CKPT",
+                        type=lambda path: ModelSpec(path, reset_state=True),
+                        help="a checkpoint run in reset-state mode (every frame from the zero "
+                             "state), e.g. beside the same --checkpoint; repeatable")
+    parser.add_argument("--out", required=True, help="the recording to write (.rrd)")
+    parser.add_argument("--select", choices=("all", "interesting"), default="all",
+                        help="every frame, or the interesting events (see --select-*)")
+    add_flags(parser, SelectionConfig, "select", "--select interesting: events per reason, "
+                                                 "ranked by error")
+    parser.add_argument("--synthetic-occlusion", type=ks_list, metavar="K1,K2,...",
+                        help="occlude the last k frames of a clip, for each k (paper Fig. 5)")
+    parser.add_argument("--sweep-start", type=int, default=0, help="the clip's first frame (0)")
+    parser.add_argument("--sweep-frames", type=int, default=30, help="the clip's length (30)")
+    add_flags(parser, SyntheticOcclusion, "occlusion", "synthetic occlusion")
+    parser.add_argument("--occlusion-source", metavar="EPISODE:FRAME",
+                        help="the real occluded frame that --occlusion-mode real copies")
+    parser.add_argument("--serve", action="store_true",
+                        help="also stream to a web viewer on 127.0.0.1 and keep it up until Ctrl-C")
+    parser.add_argument("--serve-port", type=int, default=9876, help="the viewer's gRPC port")
+    parser.add_argument("--web-port", type=int, default=9090, help="the web viewer's HTTP port")
+    return parser
+
+
+def read_source(parser: argparse.ArgumentParser, text: str | None):
+    if text is None:
+        return None
+    path, _, index = text.rpartition(":")
+    if not path or not index.isdigit():
+        parser.error(f"--occlusion-source: expected EPISODE:FRAME, got {text!r}")
+    with EpisodeReader(path) as reader:
+        return reader.frame(int(index))
+
+
+def review_settings(parser: argparse.ArgumentParser, args: argparse.Namespace) -> ReviewSettings:
+    selection = from_flags(parser, args, SelectionConfig, "select")
+    sweep = None
+    if args.synthetic_occlusion:
+        occlusion = from_flags(parser, args, SyntheticOcclusion, "occlusion")
+        if occlusion.mode == "real" and args.occlusion_source is None:
+            parser.error("--occlusion-mode real needs --occlusion-source EPISODE:FRAME")
+        try:
+            sweep = SweepSettings(args.synthetic_occlusion, args.sweep_start, args.sweep_frames,
+                                  occlusion, read_source(parser, args.occlusion_source))
+        except ValueError as error:
+            parser.error(str(error))
+    return ReviewSettings(selection if args.select == "interesting" else None, sweep)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = make_parser()
+    args = parser.parse_args(argv)
+    if not args.models:
+        parser.error("give at least one --checkpoint (or --reset-state)")
+    settings = review_settings(parser, args)
+    episodes = episodes_of(episode_files(args.episodes))
+    viewer = LoopbackViewer(args.serve_port, args.web_port) if args.serve else nullcontext()
+    with stop_on_terminate(), viewer:
+        models = load_review_models(args.models)
+        recording = open_recording(args.out, blueprint=review_blueprint(episodes, models, settings),
+                                   grpc_url=viewer.grpc_url if args.serve else None)
+        first = next(iter(models.values()))
+        logger = FrameLogger(recording, FrameLoggerConfig(preprocess=first.preprocess))
+        print(f"models: {', '.join(models)}", flush=True)
+        for episode in episodes:
+            print("\n".join(review_episode(logger, episode, models, settings)), flush=True)
+        recording.flush()
+        recording.disconnect()
+        print(f"recording: {args.out}", flush=True)
+        if args.serve:
+            serve_until_interrupted(viewer)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

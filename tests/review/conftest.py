@@ -1,0 +1,1 @@
+from viz.trained_run import trained_run  # noqa: F401  (a fixture)
