@@ -80,16 +80,18 @@ def test_interesting_frames_only(trained_run, tmp_path, capsys):
 
 def test_usage_errors(trained_run, tmp_path, capsys):
     run_dir, episodes = trained_run
+    model = ["--checkpoint", str(run_dir)]
     for args, message in [
-        ([], "at least one --checkpoint"),
-        (["--checkpoint", str(run_dir), "--synthetic-occlusion", "1", "--occlusion-mode", "real"],
+        ([str(episodes)], "at least one --checkpoint"),
+        ([str(tmp_path), *model], "no episodes"),
+        ([str(episodes), *model, "--synthetic-occlusion", "1", "--occlusion-mode", "real"],
          "needs --occlusion-source"),
-        (["--checkpoint", str(run_dir), "--synthetic-occlusion", "1", "--occlusion-mode", "grey"],
+        ([str(episodes), *model, "--synthetic-occlusion", "1", "--occlusion-mode", "grey"],
          "occlusion mode must be one of"),
-        (["--checkpoint", str(run_dir), "--select-top-k", "-1"], "top_k and context must be >= 0"),
+        ([str(episodes), *model, "--select-top-k", "-1"], "top_k and context must be >= 0"),
     ]:
         with pytest.raises(SystemExit):
-            main([str(episodes), "--out", str(tmp_path / "x.rrd"), *args])
+            main([*args, "--out", str(tmp_path / "x.rrd")])
         assert message in capsys.readouterr().err
 
 

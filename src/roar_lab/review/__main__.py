@@ -93,6 +93,8 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("give at least one --checkpoint (or --reset-state)")
     settings = review_settings(parser, args)
     episodes = episodes_of(episode_files(args.episodes))
+    if not episodes:
+        parser.error(f"no episodes (*.mcap) in {' '.join(args.episodes)}")
     viewer = LoopbackViewer(args.serve_port, args.web_port) if args.serve else nullcontext()
     with stop_on_terminate(), viewer:
         models = load_review_models(args.models)
