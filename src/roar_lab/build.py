@@ -45,7 +45,7 @@ def model_from_config(cfg: DictConfig) -> StepModel:
 
 
 # Settings that may change between a run and its resumption or evaluation: not part of hparams.
-RUN_ONLY_KEYS = ("trainer", "evaluate", "torch_threads")
+RUN_ONLY_KEYS = ("trainer", "evaluate", "torch_threads", "callbacks")
 
 
 def run_hparams(cfg: DictConfig) -> dict:
