@@ -89,14 +89,21 @@ class TruthData(DataModule):
 def pretrain(episodes: Path, out: Path, steps: int, batch_size: int, lr: float, seed: int,
              workers: int = 0) -> float:
     """Train for `steps` optimiser steps; writes the trunk file, returns the mean training loss
-    (mean squared error of the standardised targets: 1.0 is what predicting the mean scores)."""
+    (mean squared error of the standardised targets: 1.0 is what predicting the mean scores).
+
+    With `steps=0` it writes the seeded initial weights: a fixed random trunk that several models
+    can share (and so share one feature cache).
+    """
     seed_everything(seed)
+    task = VisNavTask(lr)
+    if steps == 0:
+        write_atomic(serialize({"state_dict": task.net.state_dict()}), out)
+        return float("nan")
     paths = [p for p in list_episodes(episodes) if EpisodeReader(p).metadata.split == "train"]
     dataset = TruthFrames(paths, PreprocessConfig())
     if len(dataset) < batch_size:
         raise ValueError(f"{episodes}: {len(dataset)} training frames with ground truth; the "
                          f"visual-navigation labels come from the simulator's /truth channel")
-    task = VisNavTask(lr)
     trainer = Trainer(max_epochs=None, max_steps=steps, default_root_dir=out.parent / f".{out.stem}_run",
                       seed=seed, log_every_n_steps=10, enable_progress_bar=True)
     trainer.fit(task, TruthData(dataset, batch_size, workers))
