@@ -14,6 +14,7 @@ import shutil
 from dataclasses import asdict
 from pathlib import Path
 
+import cv2
 import numpy as np
 from tqdm import tqdm
 
@@ -164,12 +165,17 @@ def _generate_paad(preset, specs, out, manifest, jobs, bar) -> None:
             writer.abort()
 
 
+def _single_threaded() -> None:
+    """One log per process: OpenCV's own threads would only compete with the other processes."""
+    cv2.setNumThreads(1)
+
+
 def _map(function, items, jobs: int, ordered: bool):
     """Apply ``function`` to ``items`` in ``jobs`` processes (in this one when jobs is 1)."""
     if jobs == 1 or len(items) <= 1:
         yield from map(function, items)
         return
-    context = multiprocessing.get_context("fork" if os.name == "posix" else "spawn")
-    with context.Pool(jobs) as pool:
+    # Spawned, not forked: a forked child inherits OpenCV's thread pool in an unusable state.
+    with multiprocessing.get_context("spawn").Pool(jobs, initializer=_single_threaded) as pool:
         mapper = pool.imap if ordered else pool.imap_unordered
         yield from mapper(function, items, chunksize=1)
