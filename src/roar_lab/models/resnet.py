@@ -93,8 +93,9 @@ def _torchvision_name(key: str) -> str:
 class CameraTrunk(nn.Module):
     """Frozen ResNet-18 trunk + visual-navigation conv: (B,3,240,320) image -> (B,64,4,5) features."""
 
-    def __init__(self, checkpoint: str | Path | dict | None = None):
+    def __init__(self, checkpoint: str | Path | dict | None = None, chunk_size: int = 32):
         super().__init__()
+        self.chunk_size = chunk_size  # images per trunk pass in features_of (bounds peak memory)
         self.features = ResNet18Trunk()
         self.conv = nn.Conv2d(512, 64, 3, 2, 1)
         if checkpoint is not None:
@@ -126,6 +127,7 @@ class CameraTrunk(nn.Module):
         if tuple(camera.shape[-3:]) == CAMERA_FEATURE_SHAPE:
             return camera
         if tuple(camera.shape[-3:]) == CAMERA_IMAGE_SHAPE:
-            return self(camera)
+            with torch.no_grad():  # frozen: nothing to back-propagate, no activations to keep
+                return torch.cat([self(chunk) for chunk in camera.split(self.chunk_size)])
         expected = f"(B,{CAMERA_IMAGE_SHAPE}) or (B,{CAMERA_FEATURE_SHAPE})"
         raise ValueError(f"camera must be {expected}, got {tuple(camera.shape)}")
