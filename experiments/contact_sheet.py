@@ -1,6 +1,6 @@
 """Contact sheet of simulated frames: what the camera and the LiDAR see in typical situations.
 
-    python experiments/contact_sheet.py --out contact_sheet.png
+    python experiments/contact_sheet.py [--out outputs/contact_sheet.png]
 
 Columns: clear row, obstacle ahead, camera occluded, LiDAR occluded, total occlusion, failure
 frame. Top: the camera image with the planned path projected as the PAAD figures draw it; bottom:
@@ -111,7 +111,7 @@ def contact_sheet(examples: dict, out: Path) -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", type=Path, default=Path("contact_sheet.png"))
+    parser.add_argument("--out", type=Path, default=Path("outputs/contact_sheet.png"))
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
     examples = find_examples(args.seed)

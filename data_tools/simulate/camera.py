@@ -134,7 +134,7 @@ class Camera:
         self.shade_lut = world.shade_at(np.arange(-5.0, world.length_m + 80.0, self.shade_step))
         self.sun_bgr = _sun_tint(field)
 
-    def render(self, pose: CameraPose, light: Light, rng: np.random.Generator) -> np.ndarray:
+    def render(self, pose: CameraPose, light: Light) -> np.ndarray:
         proj = Projector(pose)
         image = self.sky.copy()
         self._draw_trees(image, pose)
@@ -142,7 +142,7 @@ class Camera:
         self._draw_canopy_walls(image, proj, pose)
         self._draw_flat_hazards(image, proj, pose)
         self._draw_upright(image, proj, pose)
-        return self._finish(image, pose, light, rng)
+        return self._finish(image, pose, light)
 
     # --- background -------------------------------------------------------------------------
     def _draw_trees(self, image: np.ndarray, pose: CameraPose) -> None:
@@ -331,7 +331,7 @@ class Camera:
         return index[keep], depth[keep]
 
     # --- camera effects ---------------------------------------------------------------------
-    def _finish(self, image: np.ndarray, pose: CameraPose, light: Light, rng) -> np.ndarray:
+    def _finish(self, image: np.ndarray, pose: CameraPose, light: Light) -> np.ndarray:
         image = cv2.multiply(image, self.vignette, scale=1.0 / 255.0)
         image = cv2.convertScaleAbs(image, alpha=light.exposure)
         if light.glare > 0:

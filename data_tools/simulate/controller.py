@@ -30,6 +30,8 @@ OBSTACLE_CORRIDOR_M = 0.22  # in-lane points within this of the centre line can 
 SOLID_CELL_POINTS = 4  # returns in a 10 cm cell that make it solid
 MIN_OBSTACLE_WIDTH_M = 0.06
 PASSING_MARGIN_M = 0.03
+PASSING_SPEED_M_S = 0.45
+BLOCKED_SPEED_M_S = 0.25
 MAX_OFFSET_M = LANE_HALF_WIDTH_M - BODY_HALF_WIDTH_M - 0.02
 
 
@@ -45,7 +47,6 @@ class Command:
     v: float
     omega: float
     plan: np.ndarray  # (PLAN_POSES, 3): x, y, yaw in the robot frame
-    blocked: bool
 
 
 class Controller:
@@ -149,20 +150,20 @@ class Controller:
         return None
 
     def _plan(self, obstacle: Obstacle | None) -> Command:
-        speed, blocked = REFERENCE_SPEED_M_S, False
+        speed = REFERENCE_SPEED_M_S
         if obstacle is not None:
             target = self._passing_target(obstacle)
-            if target is None:
-                blocked, speed, self.avoid_target = True, 0.25, 0.0
+            if target is None:  # the lane is blocked: creep on and hope to push through
+                speed, self.avoid_target = BLOCKED_SPEED_M_S, 0.0
             else:
                 self.avoid_target = target
                 self.avoid_until = self.travelled + obstacle.along + 0.7
-                speed = 0.45
+                speed = PASSING_SPEED_M_S
         elif self.travelled > self.avoid_until:
             self.avoid_target = 0.0
         plan = self._roll_out(self.avoid_target, speed)
         omega = float(np.clip(plan[0, 2] / PLAN_DT_S, -MAX_OMEGA, MAX_OMEGA))
-        return Command(speed, omega, plan, blocked)
+        return Command(speed, omega, plan)
 
     def _passing_target(self, obstacle: Obstacle) -> float | None:
         """Lateral position to pass the obstacle at, or None when the lane is blocked."""

@@ -59,7 +59,9 @@ class LensCover:
     def _tint(self, shape) -> np.ndarray:
         """Occluder colour: a soft gradient and blotches (light through a leaf, uneven mud)."""
         rows = np.linspace(1.15, 0.8, shape[0], dtype=np.float32)[:, None, None]
-        blotches = cv2.resize(self.blotches, (shape[1], shape[0]))[..., None]
+        small = cv2.GaussianBlur(cv2.resize(self.blotches, (80, 60), interpolation=cv2.INTER_CUBIC),
+                                 (0, 0), 5)
+        blotches = cv2.resize(small, (shape[1], shape[0]))[..., None]
         return self.colour[None, None, :] * rows * blotches
 
 

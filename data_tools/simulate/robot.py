@@ -27,7 +27,6 @@ SUBSTEPS = 4  # physics steps per logged step
 @dataclass
 class Contact:
     cause: str  # "collision", "hit_stalks", "left_row"
-    hazard: int | None = None
 
 
 @dataclass
@@ -151,7 +150,7 @@ class Robot:
         hz = world.hazards
         for index in touching:
             if hz.rigid[index] and hz.height[index] > CLEARANCE_M:
-                return Contact("collision", int(index))
+                return Contact("collision")
         return self._row_contact(world)
 
     def _row_contact(self, world: RowWorld) -> Contact | None:

@@ -183,7 +183,7 @@ class LogSimulation:
         if occlusion.lidar is not None:
             ranges = occlusion.lidar.apply(ranges, rng)
         image = self.camera.render(CameraPose(s.x, s.y, CAMERA_HEIGHT_M, s.yaw, pitch, s.roll),
-                                   light, rng)
+                                   light)
         if occlusion.lens is not None:
             image = occlusion.lens.apply(image, occlusion.lens_age)
         return encode_jpeg(self.camera.add_noise(image, rng)), ranges, blocked

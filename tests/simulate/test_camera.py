@@ -37,8 +37,7 @@ def test_render_gives_a_textured_colour_frame():
     rng = np.random.default_rng(1)
     world = build_row(draw_field(rng), 20.0, 1.0, rng)
     camera = Camera(world, rng)
-    image = camera.render(CameraPose(2.0, 0.0, CAMERA_HEIGHT_M, 0.0, 0.0, 0.0),
-                          Light(1.0, 0.0), rng)
+    image = camera.render(CameraPose(2.0, 0.0, CAMERA_HEIGHT_M, 0.0, 0.0, 0.0), Light(1.0, 0.0))
     assert image.shape == (240, 320, 3) and image.dtype == np.uint8
     assert image.std() > 20
     bottom, top = image[200:].astype(float), image[:40].astype(float)
