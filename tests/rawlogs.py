@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -16,6 +17,7 @@ from rosbags.typesys.stores.ros1_noetic import (builtin_interfaces__msg__Time as
                                                  geometry_msgs__msg__Quaternion as Quaternion,
                                                  std_msgs__msg__Header as Header)
 
+from data_tools.convert.__main__ import main as convert_main
 from data_tools.ros_types import DEFAULT_TOPICS, TOPIC_MSGTYPES, terrasentia_typestore
 
 NS = 1_000_000_000
@@ -126,3 +128,18 @@ def write_paad(folder: Path, split: str = "train", numbers=range(10), failure_at
     csv_path = folder / f"labeled_data_{split}.csv"
     csv_path.write_text("\n".join(rows) + "\n")
     return csv_path
+
+
+def tiny_episodes_in(root: Path) -> Path:
+    """Eight small labelled episodes in `root`: three 24 s logs at 3 Hz for training and one for
+    testing, each with two take-overs."""
+    for index, split in enumerate(["train", "train", "train", "test"]):
+        plan = BagPlan(duration_s=24, sensor_rate_hz=3, seed=index,
+                       modes=[(0.0, 2), (10.0, 1), (11.0, 2), (20.0, 1)],
+                       occluded_lidar_s=(4.0, 5.0))
+        write_bag(root / f"log{index}.bag", plan)
+        (root / f"log{index}.meta.json").write_text(json.dumps({"split": split}))
+    episodes = root / "episodes"
+    assert convert_main(["--format", "rosbag1", "--workers", "1", "--out", str(episodes),
+                         str(root)]) == 0
+    return episodes

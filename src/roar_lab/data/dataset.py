@@ -9,7 +9,6 @@ nothing holds the dataset in memory. Items are dicts of numpy arrays with a lead
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 import torch
