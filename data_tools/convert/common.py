@@ -150,6 +150,18 @@ def finished_report(source: Path, settings: ConvertSettings) -> SourceReport | N
     return report
 
 
+def remove_superseded(source: Path, settings: ConvertSettings, report: SourceReport) -> list[str]:
+    """Delete episodes an earlier conversion of this source wrote that this one did not."""
+    manifest = _manifest_path(source, settings)
+    if not manifest.exists():
+        return []
+    earlier = json.loads(manifest.read_text())["report"]["episodes"]
+    stale = [name for name in earlier if name not in set(report.episodes)]
+    for name in stale:
+        (settings.out_dir / name).unlink(missing_ok=True)
+    return stale
+
+
 def mark_finished(source: Path, settings: ConvertSettings, report: SourceReport) -> None:
     manifest = _manifest_path(source, settings)
     manifest.parent.mkdir(parents=True, exist_ok=True)
@@ -171,6 +183,9 @@ class SourceJob:
         report = finished_report(source, self.settings)
         if report is None:
             report = self.converter(source)
+            for name in remove_superseded(source, self.settings, report):
+                report.warnings.append(f"{source}: removed {name}, which this conversion no "
+                                       f"longer produces")
             mark_finished(source, self.settings, report)
         return report
 

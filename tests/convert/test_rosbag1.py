@@ -91,6 +91,16 @@ def test_rerun_skips_finished_and_overwrite_redoes(tmp_path, capsys):
     assert episode.stat().st_mtime_ns == written
     assert convert("--out", tmp_path / "ep", "--overwrite", bag) == 0
     assert episode.stat().st_mtime_ns != written
+    write_bag(bag.with_name("two.bag"), BagPlan(duration_s=8, modes=[(0.0, 2), (3.0, 1), (4.0, 2)]))
+    bag.unlink()
+    bag.with_name("two.bag").rename(bag)  # the same log, now with a take-over: two episodes
+    assert convert("--out", tmp_path / "ep", "--overwrite", bag) == 0
+    assert [p.name for p in list_episodes(tmp_path / "ep")] == ["run_000.mcap", "run_001.mcap"]
+    write_bag(bag.with_name("one.bag"), BagPlan(duration_s=4))
+    bag.unlink()
+    bag.with_name("one.bag").rename(bag)
+    assert convert("--out", tmp_path / "ep", "--overwrite", bag) == 0
+    assert [p.name for p in list_episodes(tmp_path / "ep")] == ["run_000.mcap"]  # no stale one
 
 
 def test_topics_flag_maps_other_names(tmp_path, capsys):
