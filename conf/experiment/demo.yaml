@@ -6,5 +6,5 @@ data:
 torch_threads: 1  # the data loader worker takes the other core
 trainer:
   accelerator: cpu
-  max_epochs: 10
+  max_epochs: 20
   enable_progress_bar: false

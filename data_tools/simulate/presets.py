@@ -74,7 +74,9 @@ PRESETS: dict[str, Preset] = {
             (
                 SplitSpec("train", fields=2, rows_per_field=3, frames=2400,
                           anomaly_fraction=0.0772, hazard_scale=1.08, frames_per_metre=5.3),
-                SplitSpec("test", fields=1, rows_per_field=2, frames=800,
+                # 1,200 test frames: enough failures (about a dozen) for a test score that means
+                # something on a 15-minute CPU demo.
+                SplitSpec("test", fields=2, rows_per_field=2, frames=1200,
                           anomaly_fraction=0.1013, hazard_scale=0.95, frames_per_metre=5.7),
             ),
         ),
