@@ -7,13 +7,13 @@ import csv
 import hashlib
 import json
 import math
-import os
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from roar_lab.atomic import write_text_atomic
 from roar_lab.data.episode import (EpisodeMetadata, EpisodeWriter, Frame, TRUTH_FIELDS,
                                    LIDAR_END_ANGLE_RAD, LIDAR_START_ANGLE_RAD)
 from roar_lab.label.labeller import label_sequence
@@ -164,11 +164,8 @@ def remove_superseded(source: Path, settings: ConvertSettings, report: SourceRep
 
 def mark_finished(source: Path, settings: ConvertSettings, report: SourceReport) -> None:
     manifest = _manifest_path(source, settings)
-    manifest.parent.mkdir(parents=True, exist_ok=True)
-    tmp = manifest.with_suffix(".tmp")
-    tmp.write_text(json.dumps({"fingerprint": _source_fingerprint(source),
-                               "report": asdict(report)}, indent=1))
-    os.replace(tmp, manifest)
+    write_text_atomic(manifest, json.dumps({"fingerprint": _source_fingerprint(source),
+                                            "report": asdict(report)}, indent=1))
 
 
 class SourceJob:

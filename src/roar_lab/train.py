@@ -17,6 +17,7 @@ import torch
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
+from roar_lab.atomic import write_text_atomic
 from roar_lab.build import datamodule_from_config, model_from_config, task_from_config
 from roar_lab.data.datamodule import EpisodeDataModule
 from roar_lab.engine import EarlyStopping, ModelCheckpoint, Trainer, seed_everything
@@ -44,9 +45,7 @@ def make_trainer(cfg: DictConfig, run_dir: Path, data: EpisodeDataModule) -> Tra
 
 
 def write_json_atomic(path: Path, payload: dict) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(json.dumps(payload, indent=2, sort_keys=True))
-    os.replace(tmp, path)
+    write_text_atomic(path, json.dumps(payload, indent=2, sort_keys=True))
 
 
 def train(cfg: DictConfig, run_dir: Path) -> dict[str, float]:

@@ -26,6 +26,8 @@ from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 from mcap_protobuf.schema import register_schema
 
+from roar_lab.atomic import AtomicFile
+
 FORMAT_VERSION = "1.0"
 METADATA_NAME = "episode"
 
@@ -176,9 +178,8 @@ class EpisodeWriter:
                  chunk_size: int = 256 * 1024):
         self.path = Path(path)
         self.metadata = metadata
-        self._tmp_path = self.path.with_name(f".{self.path.name}.{os.getpid()}.tmp")
-        self._file = open(self._tmp_path, "wb")
-        self._writer = Writer(self._file, chunk_size=chunk_size,
+        self._output = AtomicFile(self.path)
+        self._writer = Writer(self._output.file, chunk_size=chunk_size,
                               compression=CompressionType[compression.upper()])
         self._writer.start(profile="", library="roar_lab")
         self._channels = self._register_channels()
@@ -254,15 +255,10 @@ class EpisodeWriter:
         self.metadata.frame_count = self._frame_count
         self._writer.add_metadata(METADATA_NAME, self.metadata.to_record())
         self._writer.finish()
-        self._file.flush()
-        os.fsync(self._file.fileno())
-        self._file.close()
-        os.replace(self._tmp_path, self.path)
-        return self.path
+        return self._output.commit()
 
     def abort(self) -> None:
-        self._file.close()
-        self._tmp_path.unlink(missing_ok=True)
+        self._output.discard()
 
     def __enter__(self) -> "EpisodeWriter":
         return self

@@ -18,13 +18,13 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 from pathlib import Path
 
 import numpy as np
 import torch
 from tqdm import tqdm
 
+from roar_lab.atomic import atomic_output, write_text_atomic
 from roar_lab.data.episode import EpisodeReader
 from roar_lab.data.preprocess import PreprocessConfig, decode_rgb, flip_rgb, normalise_image
 
@@ -42,10 +42,8 @@ def trunk_key(trunk: torch.nn.Module, config: PreprocessConfig) -> str:
 
 
 def _save_atomic(path: Path, array: np.ndarray) -> None:
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    with open(tmp, "wb") as handle:
+    with atomic_output(path) as handle:
         np.save(handle, array)
-    os.replace(tmp, path)
 
 
 def _fingerprint(path: Path) -> dict:
@@ -100,7 +98,7 @@ class FeatureCache:
         if plain:
             _save_atomic(paths["plain"], _run_trunk(images, trunk, batch_size, device, progress))
             paths["mask"].unlink(missing_ok=True)
-            paths["info"].write_text(json.dumps(_fingerprint(path)))
+            write_text_atomic(paths["info"], json.dumps(_fingerprint(path)))
         if len(flip_frames):
             mask = np.load(paths["mask"]) if paths["mask"].exists() else np.zeros(len(images), bool)
             features = (np.load(paths["flipped"]) if paths["flipped"].exists()

@@ -13,7 +13,6 @@ episodes and the settings. The file is written to a temporary name and renamed w
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 from typing import Any
 
@@ -23,6 +22,7 @@ from foxglove_schemas_protobuf.PosesInFrame_pb2 import PosesInFrame
 from mcap.writer import CompressionType, Writer
 from mcap_protobuf.schema import register_schema
 
+from roar_lab.atomic import AtomicFile
 from roar_lab.data.episode import (FAILURE_SCHEMA, OCCLUSION_SCHEMA, TOPIC_CAMERA, TOPIC_FAILURE,
                                    TOPIC_LIDAR, TOPIC_OCCLUSION, TOPIC_PATH, TOPIC_TRUTH,
                                    TRUTH_SCHEMA)
@@ -88,9 +88,8 @@ class DetectorOutputWriter:
     def __init__(self, path: str | Path, metadata: dict[str, Any]):
         self.path = Path(path)
         self.metadata = metadata
-        self._tmp_path = self.path.with_name(f".{self.path.name}.{os.getpid()}.tmp")
-        self._file = open(self._tmp_path, "wb")
-        self._writer = Writer(self._file, compression=CompressionType.ZSTD)
+        self._output = AtomicFile(self.path)
+        self._writer = Writer(self._output.file, compression=CompressionType.ZSTD)
         self._writer.start(profile="", library="roar_lab.detect")
         self._channels = self._register_channels()
         self._sequence = 0
@@ -138,15 +137,10 @@ class DetectorOutputWriter:
         self._writer.add_metadata(METADATA_NAME, {key: json.dumps(value)
                                                   for key, value in self.metadata.items()})
         self._writer.finish()
-        self._file.flush()
-        os.fsync(self._file.fileno())
-        self._file.close()
-        os.replace(self._tmp_path, self.path)
-        return self.path
+        return self._output.commit()
 
     def abort(self) -> None:
-        self._file.close()
-        self._tmp_path.unlink(missing_ok=True)
+        self._output.discard()
 
     def __enter__(self) -> "DetectorOutputWriter":
         return self

@@ -22,12 +22,13 @@ cannot run code.
 from __future__ import annotations
 
 import io
-import os
 from pathlib import Path
 from typing import Any
 
 import torch
 from torch import nn
+
+from roar_lab.atomic import write_bytes_atomic
 
 FORMAT = "roar_lab.engine/1"
 _ABSENT = object()
@@ -68,17 +69,7 @@ def serialize(checkpoint: dict) -> bytes:
 
 def write_atomic(data: bytes, path: str | Path) -> None:
     """Write ``data`` to a temporary file beside ``path``, sync it, then rename it over ``path``."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        with open(temporary, "wb") as file:
-            file.write(data)
-            file.flush()
-            os.fsync(file.fileno())
-        os.replace(temporary, path)
-    finally:
-        temporary.unlink(missing_ok=True)
+    write_bytes_atomic(path, data)
 
 
 def remove_stale_temporaries(directory: str | Path) -> None:

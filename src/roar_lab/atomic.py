@@ -1,0 +1,63 @@
+"""Atomic file output: write to `.NAME.PID.tmp` beside the target, fsync, then rename over it.
+
+A reader never sees a half-written file under the final name, and a killed writer leaves only a
+dot-file temporary (named after its process, so a later run can tell it is stale).
+"""
+
+from __future__ import annotations
+
+import os
+from contextlib import contextmanager
+from pathlib import Path
+from typing import IO, Iterator
+
+
+def temporary_path(path: Path) -> Path:
+    return path.with_name(f".{path.name}.{os.getpid()}.tmp")
+
+
+class AtomicFile:
+    """A binary file open on a temporary name until `commit()` renames it to `path`."""
+
+    def __init__(self, path: str | Path):
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.temporary = temporary_path(self.path)
+        self.file: IO[bytes] = open(self.temporary, "wb")
+
+    def commit(self) -> Path:
+        """Flush to disk and rename into place; on failure the temporary is removed."""
+        try:
+            self.file.flush()
+            os.fsync(self.file.fileno())
+            self.file.close()
+            os.replace(self.temporary, self.path)
+        except BaseException:
+            self.discard()
+            raise
+        return self.path
+
+    def discard(self) -> None:
+        self.file.close()
+        self.temporary.unlink(missing_ok=True)
+
+
+@contextmanager
+def atomic_output(path: str | Path) -> Iterator[IO[bytes]]:
+    """`with atomic_output(path) as file:` — renamed into place only if the block succeeds."""
+    output = AtomicFile(path)
+    try:
+        yield output.file
+    except BaseException:
+        output.discard()
+        raise
+    output.commit()
+
+
+def write_bytes_atomic(path: str | Path, data: bytes) -> None:
+    with atomic_output(path) as file:
+        file.write(data)
+
+
+def write_text_atomic(path: str | Path, text: str) -> None:
+    write_bytes_atomic(path, text.encode("utf-8"))
