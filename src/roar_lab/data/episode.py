@@ -382,16 +382,6 @@ class EpisodeReader:
     def __len__(self) -> int:
         return len(self.timestamps_ns)
 
-    @property
-    def has_truth(self) -> bool:
-        return TOPIC_TRUTH in self.topics_present
-
-    @property
-    def topics_present(self) -> set[str]:
-        summary = self._mcap().get_summary()
-        counts = summary.statistics.channel_message_counts if summary.statistics else {}
-        return {topic for cid, topic in self._topic_by_channel.items() if counts.get(cid, 0)}
-
     def frame(self, index: int) -> Frame:
         """Frame `index`, read through the chunk index (only the chunks holding it)."""
         if not -len(self) <= index < len(self):
