@@ -167,37 +167,69 @@ def _encode_json(payload: dict[str, Any]) -> bytes:
     return json.dumps(payload, separators=(",", ":")).encode()
 
 
-class EpisodeWriter:
-    """Writes one episode to a temporary file and renames it into place on `close()`.
+EPISODE_PROTOBUF = {TOPIC_CAMERA: CompressedImage, TOPIC_LIDAR: LaserScan, TOPIC_PATH: PosesInFrame}
+EPISODE_JSON = {TOPIC_FAILURE: FAILURE_SCHEMA, TOPIC_OCCLUSION: OCCLUSION_SCHEMA,
+                TOPIC_TRUTH: TRUTH_SCHEMA}
 
-    Used as a context manager: an exception inside the block removes the temporary file, so a
-    failed or killed write never leaves a partial episode under the final name.
+
+class McapFileWriter:
+    """An MCAP file with protobuf and JSON (jsonschema) channels, written atomically.
+
+    The base of the project's MCAP writers. As a context manager, an exception inside the block
+    removes the temporary file, so a failed or killed write never leaves a partial file behind.
     """
 
-    def __init__(self, path: str | Path, metadata: EpisodeMetadata, compression: str = "zstd",
-                 chunk_size: int = 256 * 1024):
+    def __init__(self, path: str | Path, protobuf: dict[str, type], json_schemas: dict[str, dict],
+                 library: str, compression: str = "zstd", chunk_size: int = 256 * 1024):
         self.path = Path(path)
-        self.metadata = metadata
         self._output = AtomicFile(self.path)
         self._writer = Writer(self._output.file, chunk_size=chunk_size,
                               compression=CompressionType[compression.upper()])
-        self._writer.start(profile="", library="roar_lab")
-        self._channels = self._register_channels()
-        self._frame_count = 0
-        self._last_timestamp_ns = -1
-
-    def _register_channels(self) -> dict[str, int]:
-        channels = {}
-        for topic, message_class in ((TOPIC_CAMERA, CompressedImage), (TOPIC_LIDAR, LaserScan),
-                                     (TOPIC_PATH, PosesInFrame)):
+        self._writer.start(profile="", library=library)
+        self._channels: dict[str, int] = {}
+        for topic, message_class in protobuf.items():
             schema_id = register_schema(self._writer, message_class)
-            channels[topic] = self._writer.register_channel(topic, "protobuf", schema_id)
-        for topic, schema in ((TOPIC_FAILURE, FAILURE_SCHEMA), (TOPIC_OCCLUSION, OCCLUSION_SCHEMA),
-                              (TOPIC_TRUTH, TRUTH_SCHEMA)):
+            self._channels[topic] = self._writer.register_channel(topic, "protobuf", schema_id)
+        for topic, schema in json_schemas.items():
             schema_id = self._writer.register_schema(schema["title"], "jsonschema",
                                                      json.dumps(schema).encode())
-            channels[topic] = self._writer.register_channel(topic, "json", schema_id)
-        return channels
+            self._channels[topic] = self._writer.register_channel(topic, "json", schema_id)
+
+    def add_message(self, topic: str, log_time: int, payload: bytes, sequence: int) -> None:
+        self._writer.add_message(self._channels[topic], log_time=log_time, publish_time=log_time,
+                                 data=payload, sequence=sequence)
+
+    def finish(self, metadata_name: str, record: dict[str, str]) -> Path:
+        """Write the metadata record and the index, flush to disk, rename into place."""
+        self._writer.add_metadata(metadata_name, record)
+        self._writer.finish()
+        return self._output.commit()
+
+    def abort(self) -> None:
+        self._output.discard()
+
+    def close(self) -> Path:
+        raise NotImplementedError
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, exc_type, exc, traceback) -> None:
+        if exc_type is None:
+            self.close()
+        else:
+            self.abort()
+
+
+class EpisodeWriter(McapFileWriter):
+    """Writes one episode to a temporary file and renames it into place on `close()`."""
+
+    def __init__(self, path: str | Path, metadata: EpisodeMetadata, compression: str = "zstd",
+                 chunk_size: int = 256 * 1024):
+        super().__init__(path, EPISODE_PROTOBUF, EPISODE_JSON, "roar_lab", compression, chunk_size)
+        self.metadata = metadata
+        self._frame_count = 0
+        self._last_timestamp_ns = -1
 
     def add_frame(self, frame: Frame) -> None:
         if frame.timestamp_ns <= self._last_timestamp_ns:
@@ -207,18 +239,14 @@ class EpisodeWriter:
             raise ValueError(f"{self.path}: frame {self._frame_count} has {len(frame.failure)} "
                              f"failure labels, the episode horizon is {self.metadata.horizon}")
         for topic, payload in self._encode(frame).items():
-            self._add_message(topic, frame.timestamp_ns, payload)
+            self.add_message(topic, frame.timestamp_ns, payload, sequence=self._frame_count)
         self._frame_count += 1
         self._last_timestamp_ns = frame.timestamp_ns
-
-    def _add_message(self, topic: str, log_time: int, payload: bytes) -> None:
-        self._writer.add_message(self._channels[topic], log_time=log_time, publish_time=log_time,
-                                 data=payload, sequence=self._frame_count)
 
     def copy_frame(self, log_time: int, payloads: dict[str, bytes]) -> None:
         """Add a frame from already-encoded payloads (topic -> bytes), as `raw_frames` yields."""
         for topic, payload in payloads.items():
-            self._add_message(topic, log_time, payload)
+            self.add_message(topic, log_time, payload, sequence=self._frame_count)
         self._frame_count += 1
         self._last_timestamp_ns = log_time
 
@@ -253,21 +281,7 @@ class EpisodeWriter:
     def close(self) -> Path:
         """Finish the file, flush it to disk and rename it to its final name."""
         self.metadata.frame_count = self._frame_count
-        self._writer.add_metadata(METADATA_NAME, self.metadata.to_record())
-        self._writer.finish()
-        return self._output.commit()
-
-    def abort(self) -> None:
-        self._output.discard()
-
-    def __enter__(self) -> "EpisodeWriter":
-        return self
-
-    def __exit__(self, exc_type, exc, traceback) -> None:
-        if exc_type is None:
-            self.close()
-        else:
-            self.abort()
+        return self.finish(METADATA_NAME, self.metadata.to_record())
 
 
 def encode_occlusion(label: OcclusionLabel) -> bytes:

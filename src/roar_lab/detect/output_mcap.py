@@ -16,16 +16,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-from foxglove_schemas_protobuf.CompressedImage_pb2 import CompressedImage
-from foxglove_schemas_protobuf.LaserScan_pb2 import LaserScan
-from foxglove_schemas_protobuf.PosesInFrame_pb2 import PosesInFrame
-from mcap.writer import CompressionType, Writer
-from mcap_protobuf.schema import register_schema
-
-from roar_lab.atomic import AtomicFile
-from roar_lab.data.episode import (FAILURE_SCHEMA, OCCLUSION_SCHEMA, TOPIC_CAMERA, TOPIC_FAILURE,
-                                   TOPIC_LIDAR, TOPIC_OCCLUSION, TOPIC_PATH, TOPIC_TRUTH,
-                                   TRUTH_SCHEMA)
+from roar_lab.data.episode import EPISODE_JSON, EPISODE_PROTOBUF, McapFileWriter
 from roar_lab.detect.detector import DetectorResult
 
 TOPIC_PROBABILITY = "/ad/prob_of_failure"
@@ -73,41 +64,23 @@ INPUT_ERROR_SCHEMA = {
 }
 OUTPUT_SCHEMAS = {TOPIC_PROBABILITY: PROBABILITY_SCHEMA, TOPIC_ALARM: ALARM_SCHEMA,
                   TOPIC_INPUT_ERROR: INPUT_ERROR_SCHEMA}
-EPISODE_PROTOBUF = {TOPIC_CAMERA: CompressedImage, TOPIC_LIDAR: LaserScan, TOPIC_PATH: PosesInFrame}
-EPISODE_JSON = {TOPIC_FAILURE: FAILURE_SCHEMA, TOPIC_OCCLUSION: OCCLUSION_SCHEMA,
-                TOPIC_TRUTH: TRUTH_SCHEMA}
 
 
 def _json(payload: dict[str, Any]) -> bytes:
     return json.dumps(payload, separators=(",", ":")).encode()
 
 
-class DetectorOutputWriter:
+class DetectorOutputWriter(McapFileWriter):
     """Context manager; an exception inside the block removes the temporary file."""
 
     def __init__(self, path: str | Path, metadata: dict[str, Any]):
-        self.path = Path(path)
+        super().__init__(path, EPISODE_PROTOBUF, {**EPISODE_JSON, **OUTPUT_SCHEMAS},
+                         "roar_lab.detect")
         self.metadata = metadata
-        self._output = AtomicFile(self.path)
-        self._writer = Writer(self._output.file, compression=CompressionType.ZSTD)
-        self._writer.start(profile="", library="roar_lab.detect")
-        self._channels = self._register_channels()
         self._sequence = 0
 
-    def _register_channels(self) -> dict[str, int]:
-        channels = {}
-        for topic, message_class in EPISODE_PROTOBUF.items():
-            schema_id = register_schema(self._writer, message_class)
-            channels[topic] = self._writer.register_channel(topic, "protobuf", schema_id)
-        for topic, schema in {**EPISODE_JSON, **OUTPUT_SCHEMAS}.items():
-            schema_id = self._writer.register_schema(schema["title"], "jsonschema",
-                                                     json.dumps(schema).encode())
-            channels[topic] = self._writer.register_channel(topic, "json", schema_id)
-        return channels
-
     def _add(self, topic: str, log_time_ns: int, data: bytes) -> None:
-        self._writer.add_message(self._channels[topic], log_time=log_time_ns,
-                                 publish_time=log_time_ns, data=data, sequence=self._sequence)
+        self.add_message(topic, log_time_ns, data, sequence=self._sequence)
         self._sequence += 1
 
     def add_inputs(self, log_time_ns: int, payloads: dict[str, bytes]) -> None:
@@ -134,19 +107,5 @@ class DetectorOutputWriter:
             "error": type(error).__name__, "message": str(error)}))
 
     def close(self) -> Path:
-        self._writer.add_metadata(METADATA_NAME, {key: json.dumps(value)
-                                                  for key, value in self.metadata.items()})
-        self._writer.finish()
-        return self._output.commit()
-
-    def abort(self) -> None:
-        self._output.discard()
-
-    def __enter__(self) -> "DetectorOutputWriter":
-        return self
-
-    def __exit__(self, exc_type, exc, traceback) -> None:
-        if exc_type is None:
-            self.close()
-        else:
-            self.abort()
+        return self.finish(METADATA_NAME, {key: json.dumps(value)
+                                           for key, value in self.metadata.items()})
