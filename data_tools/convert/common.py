@@ -50,7 +50,7 @@ class ConvertSettings:
 
 @dataclass
 class DraftFrame:
-    """A synchronised sample before occlusion labelling."""
+    """A synchronised sample before occlusion labelling: a `Frame` without `occlusion`."""
 
     timestamp_ns: int
     jpeg: bytes
@@ -114,12 +114,7 @@ def write_draft(draft: DraftEpisode, settings: ConvertSettings, converter: str) 
     path = settings.out_dir / f"{draft.name}.mcap"
     with EpisodeWriter(path, metadata, compression=settings.compression) as writer:
         for draft_frame, label in zip(draft.frames, labels):
-            writer.add_frame(Frame(
-                timestamp_ns=draft_frame.timestamp_ns, jpeg=draft_frame.jpeg,
-                lidar_ranges_m=draft_frame.lidar_ranges_m, path_xy=draft_frame.path_xy,
-                path_yaw_rad=draft_frame.path_yaw_rad, failure=draft_frame.failure,
-                occlusion=label, lidar_start_angle_rad=draft_frame.lidar_start_angle_rad,
-                lidar_end_angle_rad=draft_frame.lidar_end_angle_rad, truth=draft_frame.truth))
+            writer.add_frame(Frame(**vars(draft_frame), occlusion=label))
     return path
 
 

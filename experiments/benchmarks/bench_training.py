@@ -82,8 +82,8 @@ def peak_memory_mb() -> float:
 
 def decoded_size_gb(episodes: Path) -> tuple[int, float]:
     from roar_lab.data.episode import EpisodeReader, list_episodes
-    frames = sum(len(EpisodeReader(path)) for path in list_episodes(episodes)
-                 if EpisodeReader(path).metadata.split == "train")
+    readers = [EpisodeReader(path) for path in list_episodes(episodes)]
+    frames = sum(len(reader) for reader in readers if reader.metadata.split == "train")
     return frames, frames * (240 * 320 * 3 + 1081 * 4) / 1e9
 
 

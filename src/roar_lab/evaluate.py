@@ -17,7 +17,6 @@ from omegaconf import DictConfig, OmegaConf
 
 from roar_lab.build import datamodule_from_config
 from roar_lab.checkpoints import load_task
-from roar_lab.data.dataset import EpisodeChunkDataset
 from roar_lab.eval.metrics import best_f1_threshold, score
 from roar_lab.eval.runner import run_episodes
 from roar_lab.train import write_json_atomic
@@ -33,10 +32,9 @@ def evaluate(checkpoint: str | Path, data_root: str | None = None, reset_state: 
     scores: dict[str, float] = {"checkpoint": str(checkpoint_path), "reset_state": reset_state}
     threshold = None
     for split in ("val", "test"):
-        if not data.splits[split]:
+        dataset = data.evaluation_dataset(split)
+        if dataset is None:
             continue
-        dataset = EpisodeChunkDataset(data.splits[split], data.settings.eval_chunk_length,
-                                      data._options(0.0))
         outputs = run_episodes(task.model, dataset, device=device, reset_state=reset_state)
         labels = np.concatenate([o.failure_labels for o in outputs])
         probs = np.concatenate([o.failure_probs for o in outputs])

@@ -102,11 +102,17 @@ class EpisodeDataModule(DataModule):
                                            drop_last=False,
                                            persistent_workers=self.settings.num_workers > 0)
 
-    def _evaluation_loader(self, split: str):
+    def evaluation_dataset(self, split: str) -> EpisodeChunkDataset | None:
+        """Whole episodes of `split` in order, without augmentation (None when it is empty)."""
         if not self.splits.get(split):
             return None
-        dataset = EpisodeChunkDataset(self.splits[split], self.settings.eval_chunk_length,
-                                      self._options(0.0))
+        return EpisodeChunkDataset(self.splits[split], self.settings.eval_chunk_length,
+                                   self._options(0.0))
+
+    def _evaluation_loader(self, split: str):
+        dataset = self.evaluation_dataset(split)
+        if dataset is None:
+            return None
         return torch.utils.data.DataLoader(dataset, batch_size=1, shuffle=False, collate_fn=collate,
                                            num_workers=self.settings.num_workers)
 
