@@ -10,21 +10,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import subprocess
 import sys
 import time
 from pathlib import Path
 
+from roar_lab.experiments.workspace import DataPaths, prepare_data, run_stage
+
 MODELS = ("roar", "paad")
-
-
-def run_stage(name: str, *args: str) -> float:
-    print(f"== {name}: python -m {' '.join(args)}", flush=True)
-    start = time.perf_counter()
-    subprocess.run([sys.executable, "-m", *args], check=True)
-    seconds = time.perf_counter() - start
-    print(f"== {name} took {seconds:.0f} s", flush=True)
-    return seconds
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -36,16 +28,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--experiment", default="demo", help="conf/experiment/ preset for training")
     args = parser.parse_args(argv)
     out = args.out.resolve()
-    logs, episodes, trunk = out / "logs", out / "episodes", out / "trunk.pt"
+    episodes, trunk = out / "episodes", out / "trunk.pt"
     started = time.perf_counter()
-    run_stage("simulate", "data_tools.simulate", "--preset", args.preset, "--seed", str(args.seed),
-              "--format", "rosbag1", "--out", str(logs), "--quiet")
-    run_stage("convert", "data_tools.convert", "--format", "rosbag1", "--out", str(episodes),
-              str(logs))
-    run_stage("label", "roar_lab.label", str(episodes))
-    if not trunk.exists():
-        run_stage("pretrain camera trunk", "roar_lab.pretrain", "--episodes", str(episodes),
-                  "--out", str(trunk), "--steps", str(args.pretrain_steps), "--seed", str(args.seed))
+    prepare_data(DataPaths(logs=out / "logs", episodes=episodes, trunk=trunk), args.preset,
+                 args.seed, args.pretrain_steps)
     scores = {}
     for model in MODELS:
         run_dir = out / "runs" / model

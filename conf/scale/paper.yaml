@@ -1,0 +1,17 @@
+# python -m roar_lab.experiments NAME --scale paper : the paper's settings on a GPU (50 epochs,
+# non-overlapping 8-frame windows, 5 seeds) on the simulator's paper-sized preset.
+simulator:
+  preset: paper
+  seed: 0
+pretrain_steps: 2000
+seeds: 5  # paper: averages over 5 trainings
+jobs: 1
+train_overrides: [trainer=gpu, data.num_workers=4]
+inference:
+  warmup: 20
+  steps: 200
+synthetic:
+  max_occluded: 6
+  clip_length: 8
+  clips: 200
+  mode: dark

@@ -1,0 +1,16 @@
+# python -m roar_lab.experiments NAME --scale smoke : minutes on a CPU, for tests and CI.
+simulator:
+  preset: tiny
+  seed: 0
+pretrain_steps: 0  # a seeded random trunk: nothing to learn from in a minute
+seeds: 1
+jobs: 1  # training processes at once
+train_overrides: [experiment=smoke, callbacks=none]
+inference:  # Table II: batch-1 step latency
+  warmup: 1
+  steps: 3
+synthetic:  # Fig. 5 and the occlusion robustness table
+  max_occluded: 6  # k = 0..max_occluded occluded final frames
+  clip_length: 8  # frames per clip; the last k are occluded
+  clips: 4  # clear clips (and clips before a failure) per k
+  mode: dark  # roar_lab.viz.synthetic_occlusion modes: dark, blur

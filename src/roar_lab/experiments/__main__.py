@@ -1,0 +1,63 @@
+"""python -m roar_lab.experiments NAME --scale smoke|cpu|paper --out DIR
+
+Runs one recipe (or `all` of them) and writes its tables (`DIR/NAME.md`, `DIR/NAME.csv`) and
+figures (`DIR/NAME*.png`). Recipes of one DIR share its simulated data and its training runs; a
+re-run trains only what is missing.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import importlib
+import sys
+import time
+from pathlib import Path
+
+from roar_lab.experiments.runs import RunsFailed
+from roar_lab.experiments.scale import load_scale, scale_names
+from roar_lab.experiments.workspace import Workspace
+
+RECIPES = ("table1", "table2", "table3", "fig4", "fig5", "occlusion")
+
+
+def make_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="python -m roar_lab.experiments", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("name", choices=[*RECIPES, "all"], help="recipe to run")
+    parser.add_argument("--scale", default="cpu", choices=scale_names(),
+                        help="conf/scale/SCALE.yaml (default: cpu)")
+    parser.add_argument("--out", type=Path, default=None,
+                        help="experiment folder (default: experiments_out/SCALE)")
+    parser.add_argument("--seeds", type=int, default=None, help="override the scale's seed count")
+    parser.add_argument("--jobs", type=int, default=None,
+                        help="override the scale's number of training processes at once")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = make_parser().parse_args(argv)
+    scale = load_scale(args.scale)
+    overrides = {key: value for key, value in (("seeds", args.seeds), ("jobs", args.jobs))
+                 if value is not None}
+    scale = dataclasses.replace(scale, **overrides)
+    out = (args.out or Path("experiments_out") / args.scale).resolve()
+    workspace = Workspace(out, scale)
+    started = time.perf_counter()
+    workspace.prepare()
+    names = RECIPES if args.name == "all" else (args.name,)
+    try:
+        for name in names:
+            recipe = importlib.import_module(f"roar_lab.experiments.{name}")
+            print(f"== recipe {name}", flush=True)
+            for path in recipe.run(workspace):
+                print(f"wrote {path}")
+    except RunsFailed as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 1
+    print(f"== done in {(time.perf_counter() - started) / 60:.1f} min")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

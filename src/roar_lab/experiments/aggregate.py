@@ -1,0 +1,54 @@
+"""Seeds -> table rows: mean (and spread) over seeds, and the best seed by test PR-AUC (paper)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from roar_lab.experiments.runs import RunRecord
+
+BEST_BY = "test/pr_auc"  # paper: "the model of the 5 training runs with the highest PR-AUC"
+
+
+@dataclass(frozen=True)
+class SeedSummary:
+    """One group of runs (a model or an ablation) over its seeds."""
+
+    runs: int
+    mean: dict[str, float]
+    std: dict[str, float]
+    best: dict[str, float]
+    best_seed: int
+
+
+def summarise(records: list[RunRecord], metrics: tuple[str, ...]) -> SeedSummary:
+    """Mean, sample standard deviation (NaN for one seed) and best-seed values of `metrics`."""
+    if not records:
+        raise ValueError("no finished runs to summarise")
+    values = {metric: np.array([_metric(record, metric) for record in records]) for metric in metrics}
+    ranking = np.array([_metric(record, BEST_BY) for record in records])
+    best = int(np.nanargmax(ranking)) if not np.all(np.isnan(ranking)) else 0
+    return SeedSummary(
+        runs=len(records),
+        mean={metric: float(np.nanmean(v)) if not np.all(np.isnan(v)) else math.nan
+              for metric, v in values.items()},
+        std={metric: float(np.nanstd(v, ddof=1)) if np.sum(~np.isnan(v)) > 1 else math.nan
+             for metric, v in values.items()},
+        best={metric: float(v[best]) for metric, v in values.items()},
+        best_seed=records[best].key.seed)
+
+
+def _metric(record: RunRecord, metric: str) -> float:
+    if metric not in record.scores:
+        raise KeyError(f"{record.path / 'scores.json'}: no {metric!r}")
+    value = record.scores[metric]
+    return math.nan if value is None else float(value)
+
+
+def group_by(records: list[RunRecord], field: str) -> dict[str, list[RunRecord]]:
+    groups: dict[str, list[RunRecord]] = {}
+    for record in records:
+        groups.setdefault(getattr(record.key, field), []).append(record)
+    return groups

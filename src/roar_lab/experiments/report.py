@@ -1,0 +1,82 @@
+"""Tables and figures on disk: `NAME.md` (for people) and `NAME.csv` (for code), PNG figures.
+
+Every file is written atomically; figures are drawn headless (matplotlib's Agg backend).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+from roar_lab.atomic import temporary_path, write_text_atomic  # noqa: E402
+
+
+@dataclass
+class Table:
+    """A result table: column names, rows of values, a title and notes for the markdown."""
+
+    title: str
+    columns: list[str]
+    rows: list[list] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+    digits: int = 3
+
+    def add(self, *values) -> None:
+        if len(values) != len(self.columns):
+            raise ValueError(f"{self.title}: row of {len(values)} values for {len(self.columns)} columns")
+        self.rows.append(list(values))
+
+    def cell(self, value) -> str:
+        if isinstance(value, float):
+            return "n/a" if math.isnan(value) else f"{value:.{self.digits}f}"
+        return str(value)
+
+    def markdown(self) -> str:
+        lines = [f"### {self.title}", "", "| " + " | ".join(self.columns) + " |",
+                 "|" + "|".join("---" for _ in self.columns) + "|"]
+        lines += ["| " + " | ".join(self.cell(value) for value in row) + " |" for row in self.rows]
+        if self.notes:
+            lines += [""] + self.notes
+        return "\n".join(lines) + "\n"
+
+    def csv(self) -> str:
+        buffer = io.StringIO()
+        writer = csv.writer(buffer, lineterminator="\n")
+        writer.writerow(self.columns)
+        writer.writerows(self.rows)
+        return buffer.getvalue()
+
+
+def write_tables(out: Path, name: str, tables: list[Table], header: str = "") -> list[Path]:
+    """`out/NAME.md` with every table; `out/NAME.csv` for one table, else `NAME_1.csv`, ..."""
+    out.mkdir(parents=True, exist_ok=True)
+    markdown = (header + "\n" if header else "") + "\n".join(table.markdown() for table in tables)
+    written = [out / f"{name}.md"]
+    write_text_atomic(written[0], markdown)
+    for index, table in enumerate(tables):
+        suffix = "" if len(tables) == 1 else f"_{index + 1}"
+        written.append(out / f"{name}{suffix}.csv")
+        write_text_atomic(written[-1], table.csv())
+    return written
+
+
+def save_figure(figure, path: Path) -> Path:
+    """Save a matplotlib figure as PNG atomically and close it."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    temporary = temporary_path(path)
+    try:
+        figure.savefig(temporary, format="png", dpi=120, bbox_inches="tight")
+        os.replace(temporary, path)
+    finally:
+        temporary.unlink(missing_ok=True)
+        plt.close(figure)
+    return path

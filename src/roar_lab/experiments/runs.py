@@ -1,0 +1,158 @@
+"""Training runs of an experiment folder: find the finished ones, train the missing ones.
+
+A run is one (model, ablation, seed) and lives in `RUNS/MODEL_ABLATION/seedN/` (a Hydra multirun
+per (model, ablation) over its missing seeds, with `trainer.resume=true`, so an interrupted run
+continues from its last checkpoint). A run is finished when its `scores.json` exists.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import time
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+
+from hydra import compose, initialize_config_dir
+from hydra.core.global_hydra import GlobalHydra
+from omegaconf import DictConfig, OmegaConf
+
+from roar_lab.build import datamodule_from_config, model_from_config
+from roar_lab.experiments.workspace import Workspace
+
+CONF_DIR = Path(__file__).resolve().parents[3] / "conf"
+
+
+@dataclass(frozen=True, order=True)
+class RunKey:
+    model: str
+    ablation: str
+    seed: int
+
+    @property
+    def group(self) -> str:
+        return f"{self.model}_{self.ablation}"
+
+
+@dataclass(frozen=True)
+class RunRecord:
+    """A finished run: what it was and what it scored (its scores.json)."""
+
+    key: RunKey
+    path: Path
+    scores: dict
+
+
+class RunsFailed(RuntimeError):
+    """Some training runs failed; the message lists them with their logs."""
+
+
+def run_dir(runs: Path, key: RunKey) -> Path:
+    return runs / key.group / f"seed{key.seed}"
+
+
+def is_finished(runs: Path, key: RunKey) -> bool:
+    return (run_dir(runs, key) / "scores.json").exists()
+
+
+def run_keys(models, ablations, seeds: int) -> list[RunKey]:
+    return [RunKey(model, ablation, seed) for model in models for ablation in ablations
+            for seed in range(seeds)]
+
+
+def data_overrides(workspace: Workspace) -> list[str]:
+    return [f"data.root={workspace.data.episodes}", f"camera_trunk={workspace.data.trunk}",
+            *workspace.scale.train_overrides]
+
+
+def compose_train_config(overrides: list[str]) -> DictConfig:
+    """The training configuration `python -m roar_lab.train OVERRIDES` would run."""
+    GlobalHydra.instance().clear()
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        return compose(config_name="train", overrides=overrides)
+
+
+def build_feature_cache(workspace: Workspace, seeds: list[int]) -> None:
+    """Fill the shared trunk-feature cache for every seed's split before runs start in parallel
+    (each seed carves its own validation episodes, so its flipped frames differ)."""
+    for seed in seeds:
+        cfg = compose_train_config([*data_overrides(workspace), f"seed={seed}"])
+        if not cfg.data.feature_cache:
+            return
+        model = model_from_config(cfg)
+        datamodule_from_config(cfg, model).setup("fit")
+
+
+def multirun_command(workspace: Workspace, model: str, ablation: str, seeds: list[int]) -> list[str]:
+    return [sys.executable, "-m", "roar_lab.train", "-m", f"model={model}", f"ablation={ablation}",
+            f"seed={','.join(str(seed) for seed in seeds)}", *data_overrides(workspace),
+            "trainer.resume=true", f"hydra.sweep.dir={workspace.runs / f'{model}_{ablation}'}",
+            "hydra.sweep.subdir=seed${seed}"]
+
+
+def ensure_runs(workspace: Workspace, keys: list[RunKey]) -> list[RunRecord]:
+    """Train the runs of `keys` that are not finished (`scale.jobs` multiruns at once); every
+    group is tried even when one fails, and RunsFailed then names the failed ones."""
+    missing = sorted(key for key in keys if not is_finished(workspace.runs, key))
+    if missing:
+        build_feature_cache(workspace, sorted({key.seed for key in missing}))
+        groups: dict[tuple[str, str], list[int]] = {}
+        for key in missing:
+            groups.setdefault((key.model, key.ablation), []).append(key.seed)
+        print(f"== training {len(missing)} runs in {len(groups)} multiruns, "
+              f"{workspace.scale.jobs} at once", flush=True)
+        with ThreadPoolExecutor(max_workers=max(1, workspace.scale.jobs)) as pool:
+            results = list(pool.map(lambda item: _train_group(workspace, *item[0], item[1]),
+                                    groups.items()))
+        failed = [message for message in results if message]
+        if failed:
+            raise RunsFailed("training failed:\n" + "\n".join(failed))
+    return [read_run(run_dir(workspace.runs, key), key) for key in keys]
+
+
+def _train_group(workspace: Workspace, model: str, ablation: str, seeds: list[int]) -> str | None:
+    """One multirun; returns None on success, else what failed and where its log is."""
+    folder = workspace.runs / f"{model}_{ablation}"
+    folder.mkdir(parents=True, exist_ok=True)
+    log = folder / f"train-{time.strftime('%Y%m%d-%H%M%S')}-{os.getpid()}.log"
+    env = dict(os.environ)
+    if workspace.scale.jobs > 1:  # parallel runs must not oversubscribe the cores
+        env.setdefault("OMP_NUM_THREADS", "1")
+    start = time.perf_counter()
+    print(f"== train {model} ablation={ablation} seeds={seeds} (log: {log})", flush=True)
+    with open(log, "w") as output:
+        result = subprocess.run(multirun_command(workspace, model, ablation, seeds), stdout=output,
+                                stderr=subprocess.STDOUT, env=env)
+    seconds = time.perf_counter() - start
+    unfinished = [seed for seed in seeds
+                  if not is_finished(workspace.runs, RunKey(model, ablation, seed))]
+    if result.returncode == 0 and not unfinished:
+        print(f"== {model} ablation={ablation}: {len(seeds)} runs in {seconds:.0f} s", flush=True)
+        return None
+    tail = "".join(log.read_text(errors="replace").splitlines(keepends=True)[-15:])
+    return (f"  {model} ablation={ablation} seeds {unfinished or seeds}: exit {result.returncode}, "
+            f"log {log}\n{tail}")
+
+
+def read_run(path: Path, key: RunKey | None = None) -> RunRecord:
+    """A finished run folder (`.hydra/config.yaml` + `scores.json`) as a record."""
+    scores_path = path / "scores.json"
+    if not scores_path.exists():
+        raise FileNotFoundError(f"{path}: no scores.json (the run did not finish)")
+    scores = json.loads(scores_path.read_text())
+    if key is None:
+        config_path = path / ".hydra" / "config.yaml"
+        if not config_path.exists():
+            raise FileNotFoundError(f"{config_path}: run folder without its Hydra config")
+        cfg = OmegaConf.load(config_path)
+        key = RunKey(str(cfg.model.name), str(cfg.ablation.name), int(cfg.seed))
+    return RunRecord(key=key, path=path, scores=scores)
+
+
+def read_runs(runs: Path) -> list[RunRecord]:
+    """Every finished run under `runs` (any depth), sorted by key."""
+    return sorted((read_run(scores.parent) for scores in runs.rglob("scores.json")),
+                  key=lambda record: record.key)

@@ -1,0 +1,82 @@
+"""An experiment folder: its data (simulated logs -> episodes -> camera trunk) and its run folders.
+
+Every stage is the project's own command, run as a user would (`roar_lab.demo` uses the same
+stages); finished stages are skipped on a re-run.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from roar_lab.experiments.machine import machine_description
+from roar_lab.experiments.scale import Scale
+
+
+def run_stage(name: str, *args: str) -> float:
+    """`python -m ARGS` in a child process; returns its duration (raises if it fails)."""
+    print(f"== {name}: python -m {' '.join(args)}", flush=True)
+    start = time.perf_counter()
+    subprocess.run([sys.executable, "-m", *args], check=True)
+    seconds = time.perf_counter() - start
+    print(f"== {name} took {seconds:.0f} s", flush=True)
+    return seconds
+
+
+@dataclass(frozen=True)
+class DataPaths:
+    logs: Path
+    episodes: Path
+    trunk: Path
+
+
+def prepare_data(paths: DataPaths, preset: str, seed: int, pretrain_steps: int) -> None:
+    """Simulate ROS 1 bags, convert and label them, pretrain the shared camera trunk."""
+    run_stage("simulate", "data_tools.simulate", "--preset", preset, "--seed", str(seed),
+              "--format", "rosbag1", "--out", str(paths.logs), "--quiet")
+    run_stage("convert", "data_tools.convert", "--format", "rosbag1", "--out", str(paths.episodes),
+              str(paths.logs))
+    run_stage("label", "roar_lab.label", str(paths.episodes))
+    if not paths.trunk.exists():
+        run_stage("pretrain camera trunk", "roar_lab.pretrain", "--episodes", str(paths.episodes),
+                  "--out", str(paths.trunk), "--steps", str(pretrain_steps), "--seed", str(seed))
+
+
+@dataclass(frozen=True)
+class Workspace:
+    """`--out DIR` of the experiments command."""
+
+    root: Path
+    scale: Scale
+
+    @property
+    def data(self) -> DataPaths:
+        data = self.root / "data"
+        return DataPaths(logs=data / "logs", episodes=data / "episodes", trunk=data / "trunk.pt")
+
+    @property
+    def runs(self) -> Path:
+        return self.root / "runs"
+
+    def prepare(self) -> None:
+        prepare_data(self.data, self.scale.simulator_preset, self.scale.simulator_seed,
+                     self.scale.pretrain_steps)
+
+    def output(self, name: str) -> Path:
+        self.root.mkdir(parents=True, exist_ok=True)
+        return self.root / name
+
+    def header(self, title: str) -> str:
+        """Markdown lines that say what produced a result file: scale, data, machine, date."""
+        scale = self.scale
+        return "\n".join([
+            f"# {title} ({scale.name} scale)", "",
+            f"- Scale `{scale.name}` (conf/scale/{scale.name}.yaml): simulator preset "
+            f"`{scale.simulator_preset}` (seed {scale.simulator_seed}), {scale.seeds} seed(s), "
+            f"training overrides `{' '.join(scale.train_overrides)}`, camera trunk pretrained for "
+            f"{scale.pretrain_steps} steps.",
+            f"- Machine: {machine_description()}.",
+            f"- Written {time.strftime('%Y-%m-%d %H:%M %Z')} into `{self.root}`.", ""])
