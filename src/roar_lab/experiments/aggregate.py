@@ -52,3 +52,15 @@ def group_by(records: list[RunRecord], field: str) -> dict[str, list[RunRecord]]
     for record in records:
         groups.setdefault(getattr(record.key, field), []).append(record)
     return groups
+
+
+def best_record(records: list[RunRecord]) -> RunRecord:
+    """The seed with the highest test PR-AUC (the paper's "best model")."""
+    if not records:
+        raise ValueError("no finished runs to choose from")
+    return max(records, key=lambda record: _ranking_value(record))
+
+
+def _ranking_value(record: RunRecord) -> float:
+    value = record.scores.get(BEST_BY)
+    return -math.inf if value is None or math.isnan(float(value)) else float(value)

@@ -20,8 +20,12 @@ from hydra import compose, initialize_config_dir
 from hydra.core.global_hydra import GlobalHydra
 from omegaconf import DictConfig, OmegaConf
 
-from roar_lab.build import datamodule_from_config, model_from_config
+from roar_lab.build import data_settings, datamodule_from_config, model_from_config
+from roar_lab.checkpoints import load_model
+from roar_lab.data.episode import list_episodes
+from roar_lab.data.windows import read_episode_info
 from roar_lab.experiments.workspace import Workspace
+from roar_lab.viz.review import ReviewModel
 
 CONF_DIR = Path(__file__).resolve().parents[3] / "conf"
 
@@ -156,3 +160,15 @@ def read_runs(runs: Path) -> list[RunRecord]:
     """Every finished run under `runs` (any depth), sorted by key."""
     return sorted((read_run(scores.parent) for scores in runs.rglob("scores.json")),
                   key=lambda record: record.key)
+
+
+def load_run_model(record: RunRecord, reset_state: bool = False) -> ReviewModel:
+    """A run's best checkpoint as the review runs it (its own pre-processing settings)."""
+    model, cfg = load_model(record.path)
+    return ReviewModel(model, data_settings(cfg).preprocess, reset_state)
+
+
+def test_episodes(record: RunRecord) -> list[Path]:
+    """The test episodes of the data a run was trained on, in order."""
+    cfg = OmegaConf.load(record.path / ".hydra" / "config.yaml")
+    return [path for path in list_episodes(cfg.data.root) if read_episode_info(path).split == "test"]

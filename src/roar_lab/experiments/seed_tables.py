@@ -11,7 +11,7 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 
 from roar_lab.eval.metrics import precision_recall_curve
-from roar_lab.experiments.aggregate import summarise
+from roar_lab.experiments.aggregate import best_record, summarise
 from roar_lab.experiments.predictions import run_predictions
 from roar_lab.experiments.report import Table, save_figure
 from roar_lab.experiments.runs import RunRecord
@@ -40,9 +40,7 @@ def seed_table(title: str, groups: list[tuple[list, list[RunRecord]]], label_col
 
 
 def best_runs(groups: list[tuple[str, list[RunRecord]]]) -> list[tuple[str, RunRecord]]:
-    return [(name, records[0] if len(records) == 1 else
-             max(records, key=lambda record: record.scores.get("test/pr_auc") or -1.0))
-            for name, records in groups]
+    return [(name, best_record(records)) for name, records in groups]
 
 
 def pr_curve_figure(title: str, runs: list[tuple[str, RunRecord]], path: Path) -> Path:

@@ -1,0 +1,101 @@
+"""Synthetic total occlusion of test clips (Fig. 5 and the occlusion robustness study).
+
+A clip is `length` consecutive test frames with no occlusion label. A *clear* clip has no failure
+in the horizon of any of its frames; a *before-failure* clip ends on a frame with a failure in its
+horizon (the obstacle or row end is in view). For each k its last k frames are occluded on both
+sensors (`roar_lab.viz.synthetic_occlusion`) and every model runs the clip from the zero state;
+what counts is its prediction for the clip's last frame. Trunk features are computed once per
+image and trunk, so many models cost little more than one.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Mapping, Sequence
+
+import numpy as np
+import torch
+
+from roar_lab.data.episode import EpisodeReader, Frame
+from roar_lab.data.feature_cache import trunk_key
+from roar_lab.data.preprocess import decode_rgb, normalise_image
+from roar_lab.viz.outputs import model_frame_outputs
+from roar_lab.viz.review import ReviewModel
+from roar_lab.viz.synthetic_occlusion import SyntheticOcclusion, occlude_last
+
+
+@dataclass(frozen=True)
+class Clip:
+    episode: Path
+    start: int
+    stop: int  # exclusive
+
+
+def select_clips(episodes: Sequence[Path], length: int, count: int, before_failure: bool
+                 ) -> list[Clip]:
+    """Up to `count` clips spread evenly over all candidates, in episode order."""
+    candidates = []
+    for path in episodes:
+        with EpisodeReader(path) as reader:
+            arrays = reader.arrays()
+        occluded = arrays.camera_occluded | arrays.lidar_occluded
+        failing = arrays.failure.any(axis=1)
+        for stop in range(length, len(occluded) + 1):
+            window = slice(stop - length, stop)
+            if occluded[window].any():
+                continue
+            if (failing[stop - 1] if before_failure else not failing[window].any()):
+                candidates.append(Clip(Path(path), stop - length, stop))
+    if len(candidates) <= count:
+        return candidates
+    picks = np.unique(np.linspace(0, len(candidates) - 1, count).round().astype(int))
+    return [candidates[i] for i in picks]
+
+
+class TrunkFeatures:
+    """Frozen-trunk features per (trunk, pre-processing, image), computed once."""
+
+    def __init__(self):
+        self._features: dict[tuple[str, str], np.ndarray] = {}
+        self._trunk_keys: dict[int, str] = {}
+
+    @torch.no_grad()
+    def of(self, entry: ReviewModel, frames: Sequence[Frame]) -> np.ndarray:
+        model = entry.model
+        if id(model) not in self._trunk_keys:
+            self._trunk_keys[id(model)] = trunk_key(model.camera_trunk, entry.preprocess)
+        trunk = self._trunk_keys[id(model)]
+        keys = [(trunk, hashlib.sha1(frame.jpeg).hexdigest()) for frame in frames]
+        todo = {key: frame for key, frame in zip(keys, frames) if key not in self._features}
+        if todo:
+            device = next(model.parameters()).device
+            images = np.stack([normalise_image(decode_rgb(frame.jpeg, entry.preprocess))
+                               for frame in todo.values()])
+            features = model.encode_camera(torch.from_numpy(images).to(device)).cpu().numpy()
+            self._features.update(zip(todo, features))
+        return np.stack([self._features[key] for key in keys])
+
+
+def read_clip(clip: Clip) -> list[Frame]:
+    with EpisodeReader(clip.episode) as reader:
+        return reader.frames_range(clip.start, clip.stop)
+
+
+def occlusion_sweep(models: Mapping[str, ReviewModel], clips: Sequence[Clip], ks: Sequence[int],
+                    occlusion: SyntheticOcclusion, features: TrunkFeatures | None = None
+                    ) -> dict[str, np.ndarray]:
+    """{model: (clips, len(ks), T) failure probabilities of each occluded clip's last frame}."""
+    features = features or TrunkFeatures()
+    horizon = {name: entry.model.horizon for name, entry in models.items()}
+    results = {name: np.full((len(clips), len(ks), horizon[name]), np.nan) for name in models}
+    for clip_index, clip in enumerate(clips):
+        frames = read_clip(clip)
+        for k_index, k in enumerate(ks):
+            occluded = occlude_last(frames, k, occlusion)
+            for name, entry in models.items():
+                outputs = model_frame_outputs(entry.model, occluded, entry.preprocess,
+                                              entry.reset_state, features.of(entry, occluded))
+                results[name][clip_index, k_index] = outputs[-1].failure_probs
+    return results

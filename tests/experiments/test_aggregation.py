@@ -1,0 +1,99 @@
+"""Aggregation over fabricated run folders: seed summaries, the paper's layout, files written."""
+
+import csv
+import math
+
+import numpy as np
+import pytest
+from fabricated_runs import fabricate_run, scores
+
+from roar_lab.experiments import table1, table3
+from roar_lab.experiments.aggregate import best_record, summarise
+from roar_lab.experiments.names import MODEL_ORDER
+from roar_lab.experiments.runs import RunKey, read_runs
+from roar_lab.experiments.scale import load_scale
+from roar_lab.experiments.workspace import Workspace
+
+
+def predictions(seed: int, frames: int = 40):
+    rng = np.random.default_rng(seed)
+    labels = (rng.random((frames, 10)) < 0.2).astype(np.float32)
+    return labels, np.clip(labels * 0.5 + rng.random((frames, 10)) * 0.5, 0, 1)
+
+
+def test_summary_mean_std_and_best_seed(tmp_path):
+    values = [(0.2, 0.1), (0.6, 0.3), (0.4, 0.5)]
+    for seed, (pr_auc, f1) in enumerate(values):
+        fabricate_run(tmp_path / "runs", "roar", "none", seed, scores(pr_auc, f1))
+    records = read_runs(tmp_path / "runs")
+    assert [record.key for record in records] == [RunKey("roar", "none", s) for s in range(3)]
+    summary = summarise(records, ("test/pr_auc", "test/f1"))
+    assert summary.mean["test/pr_auc"] == pytest.approx(0.4)
+    assert summary.std["test/pr_auc"] == pytest.approx(0.2)
+    assert summary.best_seed == 1 and summary.best["test/f1"] == pytest.approx(0.3)
+    assert best_record(records).key.seed == 1
+
+
+def test_one_seed_has_no_spread_and_missing_metric_names_the_file(tmp_path):
+    fabricate_run(tmp_path / "runs", "paad", "none", 0, {"test/pr_auc": 0.3})
+    records = read_runs(tmp_path / "runs")
+    assert math.isnan(summarise(records, ("test/pr_auc",)).std["test/pr_auc"])
+    with pytest.raises(KeyError, match="scores.json.*test/f1"):
+        summarise(records, ("test/f1",))
+
+
+def test_nan_pr_auc_never_wins_best_seed(tmp_path):
+    fabricate_run(tmp_path / "runs", "roar", "none", 0, scores(float("nan"), 0.0))
+    fabricate_run(tmp_path / "runs", "roar", "none", 1, scores(0.1, 0.0))
+    assert best_record(read_runs(tmp_path / "runs")).key.seed == 1
+
+
+def test_unfinished_runs_are_not_read(tmp_path):
+    fabricate_run(tmp_path / "runs", "roar", "none", 0, scores(0.5, 0.5))
+    (tmp_path / "runs" / "roar_none" / "seed1" / ".hydra").mkdir(parents=True)  # no scores.json
+    assert len(read_runs(tmp_path / "runs")) == 1
+
+
+def workspace_with_runs(tmp_path, models, ablations, seeds=2) -> Workspace:
+    workspace = Workspace(tmp_path, load_scale("smoke"))
+    workspace = Workspace(tmp_path, type(workspace.scale)(**{**vars(workspace.scale), "seeds": seeds}))
+    for model_index, model in enumerate(models):
+        for ablation_index, ablation in enumerate(ablations):
+            for seed in range(seeds):
+                pr_auc = 0.1 * (model_index + ablation_index + 1) + 0.01 * seed
+                labels, probs = predictions(seed)
+                fabricate_run(workspace.runs, model, ablation, seed,
+                              scores(pr_auc, pr_auc / 2, pr_auc / 3), labels, probs)
+    return workspace
+
+
+def read_csv(path):
+    with open(path) as handle:
+        return list(csv.DictReader(handle))
+
+
+def test_table1_from_run_folders_in_the_papers_layout(tmp_path):
+    workspace = workspace_with_runs(tmp_path, MODEL_ORDER, ["none"])
+    written = table1.run(workspace)  # every run is finished: nothing is trained
+    assert {path.name for path in written} == {"table1.md", "table1.csv", "table1_pr_curves.png"}
+    rows = read_csv(tmp_path / "table1.csv")
+    assert [row["Model"] for row in rows] == ["CNN-LSTM", "IO-ROAR", "NMFNet", "Graph Fusion",
+                                             "PAAD", "ROAR"]
+    assert [row["Modality"] for row in rows] == ["Image-Only"] * 2 + ["Multi-Modal"] * 4
+    roar = rows[-1]
+    assert float(roar["Average PR-AUC"]) == pytest.approx(0.605)
+    assert float(roar["Best PR-AUC"]) == pytest.approx(0.61) and roar["Best seed"] == "1"
+    assert float(roar["Average F1 @ val threshold"]) == pytest.approx(0.605 / 3)
+    markdown = (tmp_path / "table1.md").read_text()
+    assert "| ROAR | Multi-Modal | 0.605 | " in markdown and "| 0.610 | 0.305 |" in markdown
+    assert "smoke scale" in markdown and "Machine:" in markdown
+    assert (tmp_path / "table1_pr_curves.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_table3_rows_are_the_ablations_in_paper_order(tmp_path):
+    workspace = workspace_with_runs(tmp_path, ["roar"], ["none", "no_state", "no_occlusion",
+                                                         "fixed_occlusion"], seeds=1)
+    table3.run(workspace)
+    rows = read_csv(tmp_path / "table3.csv")
+    assert [row["Model"] for row in rows] == ["No State", "No Occlusion", "Fixed Occlusion", "ROAR"]
+    assert float(rows[-1]["Average PR-AUC"]) == pytest.approx(0.1)

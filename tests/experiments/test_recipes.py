@@ -1,0 +1,87 @@
+"""Every recipe at the smoke scale, end to end through the command line, in one experiment folder."""
+
+import csv
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from roar_lab.experiments.runs import RunKey, RunsFailed, ensure_runs, read_runs
+from roar_lab.experiments.scale import load_scale
+from roar_lab.experiments.workspace import Workspace
+
+ENV = {**os.environ, "OMP_NUM_THREADS": "1"}
+
+
+def experiments(*args, timeout=900):
+    return subprocess.run([sys.executable, "-m", "roar_lab.experiments", *args],
+                          capture_output=True, text=True, env=ENV, timeout=timeout)
+
+
+@pytest.fixture(scope="module")
+def smoke_out(tmp_path_factory):
+    out = tmp_path_factory.mktemp("experiments") / "smoke"
+    result = experiments("all", "--scale", "smoke", "--out", str(out))
+    assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-3000:]
+    return out
+
+
+def rows(path):
+    with open(path) as handle:
+        return list(csv.DictReader(handle))
+
+
+def test_every_recipe_writes_its_table_and_figures(smoke_out):
+    for name in ("table1", "table2", "table3", "fig4", "fig5", "occlusion"):
+        assert (smoke_out / f"{name}.md").stat().st_size > 0
+        assert rows(smoke_out / f"{name}.csv")
+    for figure in ("table1_pr_curves", "table3_pr_curves", "fig4", "fig5", "occlusion"):
+        assert (smoke_out / f"{figure}.png").read_bytes()[:4] == b"\x89PNG"
+    assert (smoke_out / "fig4.rrd").stat().st_size > 0
+
+
+def test_runs_are_shared_between_recipes(smoke_out):
+    keys = {record.key for record in read_runs(smoke_out / "runs")}
+    models = {"cnn_lstm", "io_roar", "nmfnet", "graph_fusion", "paad", "roar"}
+    ablations = {"no_state", "no_occlusion", "fixed_occlusion"}
+    assert keys == ({RunKey(m, "none", 0) for m in models} | {RunKey("roar", a, 0) for a in ablations})
+
+
+def test_tables_hold_numbers_from_the_runs(smoke_out):
+    table1 = {row["Model"]: row for row in rows(smoke_out / "table1.csv")}
+    roar_run = next(r for r in read_runs(smoke_out / "runs") if r.key == RunKey("roar", "none", 0))
+    assert float(table1["ROAR"]["Average PR-AUC"]) == pytest.approx(roar_run.scores["test/pr_auc"])
+    table2 = {row["Model"]: row for row in rows(smoke_out / "table2.csv")}
+    assert float(table2["ROAR"]["Parameters (million)"]) == pytest.approx(11.923365)
+    assert float(table2["ROAR"]["Inference time (ms)"]) > 0
+    assert "torch threads" in (smoke_out / "table2.md").read_text()  # the device is named
+    fig5 = rows(smoke_out / "fig5.csv")
+    assert [int(row["k"]) for row in fig5] == list(range(7))
+    occlusion = {row["Model"]: row for row in rows(smoke_out / "occlusion.csv")}
+    assert set(occlusion) == {"CNN-LSTM", "IO-ROAR", "NMFNet", "Graph Fusion", "PAAD", "ROAR"}
+    rates = [float(occlusion["ROAR"][f"FA k={k}"]) for k in range(1, 7)]
+    assert all(0.0 <= rate <= 1.0 for rate in rates if not np.isnan(rate))
+
+
+def test_a_rerun_trains_nothing(smoke_out):
+    result = experiments("table1", "--scale", "smoke", "--out", str(smoke_out))
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert "== train " not in result.stdout and "wrote" in result.stdout
+
+
+def test_a_failing_run_is_reported_after_the_others(smoke_out):
+    workspace = Workspace(smoke_out, load_scale("smoke"))
+    keys = [RunKey("paad", "no_state", 0), RunKey("roar", "none", 1)]  # PAAD has no ablations
+    with pytest.raises(RunsFailed, match=r"paad ablation=no_state seeds \[0\].*log") as error:
+        ensure_runs(workspace, keys)
+    assert "roar" not in str(error.value).split("training failed:")[1].split("\n")[1]
+    assert (smoke_out / "runs" / "roar_none" / "seed1" / "scores.json").exists()
+
+
+def test_unknown_scale_and_recipe_are_refused(tmp_path):
+    result = experiments("table9", "--out", str(tmp_path))
+    assert result.returncode == 2 and "table9" in result.stderr
+    with pytest.raises(ValueError, match="--scale huge.*known scales: cpu, paper, smoke"):
+        load_scale("huge")

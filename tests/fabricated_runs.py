@@ -1,0 +1,39 @@
+"""Fabricated run folders (config, scores, predictions) for aggregation tests: no training."""
+
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+
+def fabricate_run(runs: Path, model: str, ablation: str, seed: int, scores: dict,
+                  labels: np.ndarray | None = None, probs: np.ndarray | None = None,
+                  occlusion: np.ndarray | None = None) -> Path:
+    """RUNS/MODEL_ABLATION/seedN with .hydra/config.yaml, scores.json, an (empty) older
+    checkpoint and, when given, cached test predictions."""
+    path = runs / f"{model}_{ablation}" / f"seed{seed}"
+    (path / ".hydra").mkdir(parents=True)
+    (path / ".hydra" / "config.yaml").write_text(yaml.safe_dump(
+        {"model": {"name": model}, "ablation": {"name": ablation}, "seed": seed,
+         "data": {"root": str(runs.parent / "data" / "episodes")}}))
+    (path / "scores.json").write_text(json.dumps(scores))
+    checkpoint = path / "checkpoints" / "best.ckpt"
+    checkpoint.parent.mkdir()
+    checkpoint.write_bytes(b"")
+    os.utime(checkpoint, (1_000_000, 1_000_000))
+    if labels is not None:
+        frames = len(labels)
+        np.savez(path / "predictions_test.npz", failure_probs=probs, failure_labels=labels,
+                 occlusion_labels=occlusion if occlusion is not None else np.zeros((frames, 2)),
+                 episode=np.zeros(frames, int), frame=np.arange(frames),
+                 episode_paths=np.array(["episode.mcap"]))
+    return path
+
+
+def scores(pr_auc: float, f1: float, f1_val: float = 0.0, threshold: float = 0.5,
+           positive_rate: float = 0.1) -> dict:
+    return {"test/pr_auc": pr_auc, "test/f1": f1, "test/f1_at_val_threshold": f1_val,
+            "test/positive_rate": positive_rate, "val/best_threshold": threshold,
+            "val/pr_auc": pr_auc}
