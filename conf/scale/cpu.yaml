@@ -1,10 +1,10 @@
-# python -m roar_lab.experiments NAME --scale cpu : the `demo` preset on 2 CPU cores with the
-# feature cache. Every model and 5 seeds; fewer frames (2,400 training, 1,200 test) and epochs (20)
-# than the paper.
+# python -m roar_lab.experiments NAME --scale cpu : the simulator's `cpu` preset on 2 CPU cores
+# with the feature cache. Every model and 5 seeds; fewer frames (4,800 training, 2,400 test, about
+# a sixth of the paper's) and epochs (20 instead of 50, overlapping windows) than the paper.
 simulator:
-  preset: demo
+  preset: cpu
   seed: 0
-pretrain_steps: 40
+pretrain_steps: 100
 seeds: 5
 jobs: 2  # two single-threaded training processes, one per core
 train_overrides: [experiment=demo, data.num_workers=0, callbacks=none]

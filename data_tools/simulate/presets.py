@@ -81,6 +81,16 @@ PRESETS: dict[str, Preset] = {
             ),
         ),
         Preset(
+            "cpu",
+            "twice the demo preset: the experiments' cpu scale (Tables I and III in about 2 h)",
+            (
+                SplitSpec("train", fields=3, rows_per_field=3, frames=4800,
+                          anomaly_fraction=0.0772, hazard_scale=1.08, frames_per_metre=5.3),
+                SplitSpec("test", fields=3, rows_per_field=2, frames=2400,
+                          anomaly_fraction=0.1013, hazard_scale=0.95, frames_per_metre=5.7),
+            ),
+        ),
+        Preset(
             "paper",
             "the size and label rates of the paper's data set",
             (

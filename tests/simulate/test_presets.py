@@ -21,7 +21,8 @@ def test_every_preset_has_disjoint_train_and_test_logs():
 
 
 def test_sizes_are_ordered():
-    assert PRESETS["tiny"].frames < 500 < PRESETS["demo"].frames < 10_000 < PRESETS["paper"].frames
+    assert PRESETS["tiny"].frames < 500 < PRESETS["demo"].frames < PRESETS["cpu"].frames < 10_000
+    assert PRESETS["cpu"].frames < PRESETS["paper"].frames
 
 
 def test_unknown_preset_is_refused():
