@@ -13,24 +13,16 @@ machine's speed falls on all cells alike. Variants:
 """
 
 import argparse
-import platform
 import statistics
 import time
 
 import torch
 import torch._inductor.config as inductor_config
 
+from roar_lab.experiments.machine import cpu_name
 from roar_lab.models import MODELS, StepInputs, build_model, count_parameters
 
 VARIANTS = ("eager", "channels_last", "compile", "cached")
-
-
-def cpu_name() -> str:
-    try:
-        with open("/proc/cpuinfo") as cpuinfo:
-            return next(line.split(":", 1)[1].strip() for line in cpuinfo if line.startswith("model name"))
-    except (OSError, StopIteration):
-        return platform.processor() or platform.machine()
 
 
 def example_inputs(model, channels_last: bool, cached: bool) -> StepInputs:

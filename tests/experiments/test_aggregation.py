@@ -97,3 +97,17 @@ def test_table3_rows_are_the_ablations_in_paper_order(tmp_path):
     rows = read_csv(tmp_path / "table3.csv")
     assert [row["Model"] for row in rows] == ["No State", "No Occlusion", "Fixed Occlusion", "ROAR"]
     assert float(rows[-1]["Average PR-AUC"]) == pytest.approx(0.1)
+
+
+def test_summary_checks_claims_on_the_tables_present(tmp_path):
+    from roar_lab.experiments import summary
+    (tmp_path / "table3.csv").write_text(
+        "Model,Average PR-AUC,Best PR-AUC\nNo State,0.5,0.6\nNo Occlusion,0.4,0.5\n"
+        "Fixed Occlusion,0.45,0.7\nROAR,0.55,0.65\n")
+    summary.run(Workspace(tmp_path, load_scale("smoke")))
+    claims = {row["Claim"]: row for row in read_csv(tmp_path / "summary.csv")}
+    assert claims["ROAR beats No State on average PR-AUC"]["Holds here"] == "yes"
+    best = claims["The best ROAR seed has the highest best-seed PR-AUC of the ablations"]
+    assert best["Holds here"] == "no" and "Fixed Occlusion 0.700" in best["Numbers"]
+    assert len(claims) == 4  # only Table III's claims: the others' tables are not there
+    assert "Not checked" in (tmp_path / "summary.md").read_text()

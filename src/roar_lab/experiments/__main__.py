@@ -19,12 +19,14 @@ from roar_lab.experiments.scale import load_scale, scale_names
 from roar_lab.experiments.workspace import Workspace
 
 RECIPES = ("table1", "table2", "table3", "fig4", "fig5", "occlusion")
+# `summary` checks the paper's claims on the tables present; `all` runs every recipe, then it.
+EXTRA = ("summary",)
 
 
 def make_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="python -m roar_lab.experiments", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("name", choices=[*RECIPES, "all"], help="recipe to run")
+    parser.add_argument("name", choices=[*RECIPES, *EXTRA, "all"], help="recipe to run")
     parser.add_argument("--scale", default="cpu", choices=scale_names(),
                         help="conf/scale/SCALE.yaml (default: cpu)")
     parser.add_argument("--out", type=Path, default=None,
@@ -42,10 +44,12 @@ def main(argv: list[str] | None = None) -> int:
                  if value is not None}
     scale = dataclasses.replace(scale, **overrides)
     out = (args.out or Path("experiments_out") / args.scale).resolve()
-    workspace = Workspace(out, scale)
+    arguments = argv if argv is not None else sys.argv[1:]
+    command = " ".join(["python -m roar_lab.experiments", *arguments])
+    workspace = Workspace(out, scale, command)
     started = time.perf_counter()
     workspace.prepare()
-    names = RECIPES if args.name == "all" else (args.name,)
+    names = (*RECIPES, *EXTRA) if args.name == "all" else (args.name,)
     try:
         for name in names:
             recipe = importlib.import_module(f"roar_lab.experiments.{name}")

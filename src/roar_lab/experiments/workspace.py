@@ -51,6 +51,7 @@ class Workspace:
 
     root: Path
     scale: Scale
+    command: str = ""  # the command line that made the results, for their headers
 
     @property
     def data(self) -> DataPaths:
@@ -78,5 +79,6 @@ class Workspace:
             f"`{scale.simulator_preset}` (seed {scale.simulator_seed}), {scale.seeds} seed(s), "
             f"training overrides `{' '.join(scale.train_overrides)}`, camera trunk pretrained for "
             f"{scale.pretrain_steps} steps.",
+            *([f"- Command: `{self.command}`."] if self.command else []),
             f"- Machine: {machine_description()}.",
             f"- Written {time.strftime('%Y-%m-%d %H:%M %Z')} into `{self.root}`.", ""])
