@@ -16,3 +16,4 @@ synthetic:
   clip_length: 8
   clips: 40
   mode: dark
+  obstacle_within_m: 2.0

@@ -15,3 +15,4 @@ synthetic:
   clip_length: 8
   clips: 200
   mode: dark
+  obstacle_within_m: 2.0

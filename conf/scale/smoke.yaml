@@ -14,3 +14,4 @@ synthetic:  # Fig. 5 and the occlusion robustness table
   clip_length: 8  # frames per clip; the last k are occluded
   clips: 4  # clear clips (and clips before a failure) per k
   mode: dark  # roar_lab.viz.synthetic_occlusion modes: dark, blur
+  obstacle_within_m: 2.0  # miss clips: an obstacle this close ahead (simulator truth); null = any failure

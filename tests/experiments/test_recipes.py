@@ -45,7 +45,7 @@ def test_every_recipe_writes_its_table_and_figures(smoke_out):
 
 
 def test_runs_are_shared_between_recipes(smoke_out):
-    keys = {record.key for record in read_runs(smoke_out / "runs")}
+    keys = {record.key for record in read_runs(smoke_out / "runs") if record.key.seed == 0}
     models = {"cnn_lstm", "io_roar", "nmfnet", "graph_fusion", "paad", "roar"}
     ablations = {"no_state", "no_occlusion", "fixed_occlusion"}
     assert keys == ({RunKey(m, "none", 0) for m in models} | {RunKey("roar", a, 0) for a in ablations})

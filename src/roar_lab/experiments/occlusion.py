@@ -6,7 +6,8 @@ score (highest probability over the horizon):
 - false-alarm rate on real totally occluded test frames (both labels set) with no failure in the
   horizon, and on clear test clips whose last k = 1..K frames are synthetically occluded;
 - miss rate on real totally occluded test frames with a failure in the horizon, and on clips that
-  end before a failure (hazard in view) with their last k frames synthetically occluded.
+  end before a failure with an obstacle close ahead (simulator truth; `obstacle_within_m`) with
+  their last k frames synthetically occluded: the occlusion hides the obstacle.
 k = 0 is the same clips unoccluded: the model's rate without occlusion.
 """
 
@@ -21,6 +22,7 @@ import numpy as np
 from roar_lab.experiments.names import MODEL_NAMES, MODEL_ORDER
 from roar_lab.experiments.predictions import run_predictions
 from roar_lab.experiments.report import Table, save_figure, write_tables
+from roar_lab.experiments.scale import SyntheticSettings
 from roar_lab.experiments.runs import RunRecord, ensure_runs, load_run_model, run_keys, test_episodes
 from roar_lab.experiments.synthetic import TrunkFeatures, occlusion_sweep, select_clips
 from roar_lab.experiments.workspace import Workspace
@@ -47,7 +49,8 @@ def run(workspace: Workspace) -> list[Path]:
     records = ensure_runs(workspace, run_keys(MODEL_ORDER, ["none"], workspace.scale.seeds))
     episodes = test_episodes(records[0])
     clear = select_clips(episodes, settings.clip_length, settings.clips, before_failure=False)
-    hazard = select_clips(episodes, settings.clip_length, settings.clips, before_failure=True)
+    hazard = select_clips(episodes, settings.clip_length, settings.clips, before_failure=True,
+                          obstacle_within_m=settings.obstacle_within_m)
     ks = list(range(min(settings.max_occluded, settings.clip_length) + 1))
     occlusion, features = SyntheticOcclusion(mode=settings.mode), TrunkFeatures()
     results = {}
@@ -62,7 +65,7 @@ def run(workspace: Workspace) -> list[Path]:
                              "false_alarm": _column_rates(sweeps[0] >= threshold),
                              "miss": _column_rates(sweeps[1] < threshold)})
         results[model] = per_seed
-    table = robustness_table(results, ks, len(clear), len(hazard), settings.mode)
+    table = robustness_table(results, ks, len(clear), len(hazard), settings)
     written = write_tables(workspace.root, "occlusion", [table],
                            header=workspace.header("Occlusion robustness"))
     written.append(save_figure(robustness_figure(results, ks), workspace.output("occlusion.png")))
@@ -79,12 +82,15 @@ def _mean(values) -> float:
 
 
 def robustness_table(results: dict, ks: list[int], clear_clips: int, hazard_clips: int,
-                     mode: str) -> Table:
+                     settings: SyntheticSettings) -> Table:
     columns = ["Model", "Seeds", "FA real occlusion", "FA real frames"]
     columns += [f"FA k={k}" for k in ks] + ["Miss real occlusion", "Miss real frames"]
     columns += [f"Miss k={k}" for k in ks]
     table = Table("Occlusion robustness: false-alarm (FA) and miss rates under total occlusion",
                   columns)
+    obstacle = ("" if settings.obstacle_within_m is None else
+                f"with an obstacle within {settings.obstacle_within_m:g} m ahead where the "
+                f"episodes carry ground truth")
     for model, per_seed in results.items():
         real_fa = [seed["real"]["false_alarm"] for seed in per_seed]
         real_miss = [seed["real"]["miss"] for seed in per_seed]
@@ -98,7 +104,8 @@ def robustness_table(results: dict, ks: list[int], clear_clips: int, hazard_clip
         f"over the horizon), mean over seeds. Real: test frames with both occlusion labels, "
         f"without (FA) or with (miss) a failure in the horizon. k: the last k frames of "
         f"{clear_clips} clear clips (FA) and of {hazard_clips} clips ending before a failure "
-        f"(miss) occluded on both sensors ({mode} images, LiDAR under 0.3 m); k=0 = unoccluded.")
+        f"{obstacle} (miss) occluded on both sensors ({settings.mode} images, LiDAR under 0.3 m); "
+        f"k=0 = unoccluded.")
     return table
 
 

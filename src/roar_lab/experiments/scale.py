@@ -22,6 +22,7 @@ class SyntheticSettings:
     clip_length: int = 8
     clips: int = 40
     mode: str = "dark"
+    obstacle_within_m: float | None = 2.0
 
 
 @dataclass(frozen=True)

@@ -2,7 +2,9 @@
 
 A clip is `length` consecutive test frames with no occlusion label. A *clear* clip has no failure
 in the horizon of any of its frames; a *before-failure* clip ends on a frame with a failure in its
-horizon (the obstacle or row end is in view). For each k its last k frames are occluded on both
+horizon (the obstacle or row end is in view), and, where the episodes carry the simulator's
+ground truth, optionally with an obstacle within a given distance ahead (the hazard the occlusion
+then hides). For each k its last k frames are occluded on both
 sensors (`roar_lab.viz.synthetic_occlusion`) and every model runs the clip from the zero state;
 what counts is its prediction for the clip's last frame. Trunk features are computed once per
 image and trunk, so many models cost little more than one.
@@ -33,25 +35,40 @@ class Clip:
     stop: int  # exclusive
 
 
-def select_clips(episodes: Sequence[Path], length: int, count: int, before_failure: bool
-                 ) -> list[Clip]:
-    """Up to `count` clips spread evenly over all candidates, in episode order."""
+def select_clips(episodes: Sequence[Path], length: int, count: int, before_failure: bool,
+                 obstacle_within_m: float | None = None) -> list[Clip]:
+    """Up to `count` clips spread evenly over all candidates, in episode order.
+
+    `obstacle_within_m` (before-failure clips only) keeps the clips whose last frame has an
+    obstacle at most that far ahead, in episodes with ground truth (others are not filtered).
+    """
     candidates = []
     for path in episodes:
         with EpisodeReader(path) as reader:
             arrays = reader.arrays()
         occluded = arrays.camera_occluded | arrays.lidar_occluded
         failing = arrays.failure.any(axis=1)
+        hazard = failing
+        if before_failure and obstacle_within_m is not None:
+            hazard = failing & _obstacle_ahead(arrays.truth, len(failing), obstacle_within_m)
         for stop in range(length, len(occluded) + 1):
             window = slice(stop - length, stop)
             if occluded[window].any():
                 continue
-            if (failing[stop - 1] if before_failure else not failing[window].any()):
+            if (hazard[stop - 1] if before_failure else not failing[window].any()):
                 candidates.append(Clip(Path(path), stop - length, stop))
     if len(candidates) <= count:
         return candidates
     picks = np.unique(np.linspace(0, len(candidates) - 1, count).round().astype(int))
     return [candidates[i] for i in picks]
+
+
+def _obstacle_ahead(truth: dict | None, frames: int, within_m: float) -> np.ndarray:
+    if truth is None or "obstacle_distance_m" not in truth:
+        return np.ones(frames, dtype=bool)
+    distance = np.array([np.inf if value is None else value for value in truth["obstacle_distance_m"]],
+                        dtype=np.float64)
+    return distance <= within_m
 
 
 class TrunkFeatures:
