@@ -16,6 +16,7 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
+import torch
 from hydra import compose, initialize_config_dir
 from hydra.core.global_hydra import GlobalHydra
 from omegaconf import DictConfig, OmegaConf
@@ -82,11 +83,12 @@ def compose_train_config(overrides: list[str]) -> DictConfig:
 def build_feature_cache(workspace: Workspace, seeds: list[int]) -> None:
     """Fill the shared trunk-feature cache for every seed's split before runs start in parallel
     (each seed carves its own validation episodes, so its flipped frames differ)."""
+    device = "cuda" if torch.cuda.is_available() else "cpu"
     for seed in seeds:
         cfg = compose_train_config([*data_overrides(workspace), f"seed={seed}"])
         if not cfg.data.feature_cache:
             return
-        model = model_from_config(cfg)
+        model = model_from_config(cfg).to(device)
         datamodule_from_config(cfg, model).setup("fit")
 
 
@@ -99,7 +101,8 @@ def multirun_command(workspace: Workspace, model: str, ablation: str, seeds: lis
 
 def ensure_runs(workspace: Workspace, keys: list[RunKey]) -> list[RunRecord]:
     """Train the runs of `keys` that are not finished (`scale.jobs` multiruns at once); every
-    group is tried even when one fails, and RunsFailed then names the failed ones."""
+    group is tried even when one fails (and a multirun runs all its seeds even when one fails);
+    RunsFailed then names the failed ones."""
     missing = sorted(key for key in keys if not is_finished(workspace.runs, key))
     if missing:
         build_feature_cache(workspace, sorted({key.seed for key in missing}))
