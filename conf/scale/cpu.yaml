@@ -1,13 +1,14 @@
 # python -m roar_lab.experiments NAME --scale cpu : the simulator's `cpu` preset on 2 CPU cores
 # with the feature cache. Every model and 5 seeds; fewer frames (4,800 training, 2,400 test, about
-# a sixth of the paper's) and epochs (20 instead of 50, overlapping windows) than the paper.
+# a sixth of the paper's) and epochs (12 instead of 50, on overlapping windows) than the paper.
+# Tables I and III are 45 runs: 20 epochs would take about 2 h on 2 cores, 12 fit in about 75 min.
 simulator:
   preset: cpu
   seed: 0
 pretrain_steps: 100
 seeds: 5
 jobs: 2  # two single-threaded training processes, one per core
-train_overrides: [experiment=demo, data.num_workers=0, callbacks=none]
+train_overrides: [experiment=demo, trainer.max_epochs=12, data.num_workers=0, callbacks=none]
 inference:
   warmup: 10
   steps: 50
