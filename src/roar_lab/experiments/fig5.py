@@ -12,7 +12,7 @@ from roar_lab.experiments.aggregate import best_record
 from roar_lab.experiments.names import MODEL_NAMES
 from roar_lab.experiments.report import Table, save_figure, write_tables
 from roar_lab.experiments.runs import ensure_runs, load_run_model, run_keys, test_episodes
-from roar_lab.experiments.synthetic import occlusion_sweep, select_clips
+from roar_lab.experiments.synthetic import occlude_clips, occlusion_sweep, select_clips
 from roar_lab.experiments.workspace import Workspace
 from roar_lab.viz.synthetic_occlusion import SyntheticOcclusion
 
@@ -29,8 +29,8 @@ def run(workspace: Workspace) -> list[Path]:
     if not clips:
         raise ValueError(f"no clear clips of {settings.clip_length} frames in the test split")
     ks = list(range(min(settings.max_occluded, settings.clip_length) + 1))
-    probs = occlusion_sweep({model: load_run_model(best[model]) for model in MODELS}, clips, ks,
-                            SyntheticOcclusion(mode=settings.mode))
+    occluded = occlude_clips(clips, ks, SyntheticOcclusion(mode=settings.mode))
+    probs = occlusion_sweep({model: load_run_model(best[model]) for model in MODELS}, occluded)
     scores = {model: value.max(axis=2) for model, value in probs.items()}  # (clips, ks)
     table = Table(f"Fig. 5: last-frame failure score of {len(clips)} clear test clips against the "
                   f"number k of totally occluded final frames ({settings.mode} images, LiDAR "

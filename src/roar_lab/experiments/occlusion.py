@@ -24,7 +24,8 @@ from roar_lab.experiments.predictions import run_predictions
 from roar_lab.experiments.report import Table, save_figure, write_tables
 from roar_lab.experiments.scale import SyntheticSettings
 from roar_lab.experiments.runs import RunRecord, ensure_runs, load_run_model, run_keys, test_episodes
-from roar_lab.experiments.synthetic import TrunkFeatures, occlusion_sweep, select_clips
+from roar_lab.experiments.synthetic import (TrunkFeatures, occlude_clips, occlusion_sweep,
+                                            select_clips)
 from roar_lab.experiments.workspace import Workspace
 from roar_lab.viz.synthetic_occlusion import SyntheticOcclusion
 
@@ -53,14 +54,15 @@ def run(workspace: Workspace) -> list[Path]:
                           obstacle_within_m=settings.obstacle_within_m)
     ks = list(range(min(settings.max_occluded, settings.clip_length) + 1))
     occlusion, features = SyntheticOcclusion(mode=settings.mode), TrunkFeatures()
+    occluded = [occlude_clips(clips, ks, occlusion) for clips in (clear, hazard)]
     results = {}
     for model in MODEL_ORDER:
         per_seed = []
         for record in (r for r in records if r.key.model == model):
             threshold = record.scores["val/best_threshold"]
             entry = {"run": load_run_model(record)}
-            sweeps = [occlusion_sweep(entry, clips, ks, occlusion, features)["run"].max(axis=2)
-                      if clips else np.full((0, len(ks)), np.nan) for clips in (clear, hazard)]
+            sweeps = [occlusion_sweep(entry, clips, features)["run"].max(axis=2)
+                      if clips else np.full((0, len(ks)), np.nan) for clips in occluded]
             per_seed.append({"real": real_rates(record),
                              "false_alarm": _column_rates(sweeps[0] >= threshold),
                              "miss": _column_rates(sweeps[1] < threshold)})

@@ -6,8 +6,8 @@ horizon (the obstacle or row end is in view), and, where the episodes carry the 
 ground truth, optionally with an obstacle within a given distance ahead (the hazard the occlusion
 then hides). For each k its last k frames are occluded on both
 sensors (`roar_lab.viz.synthetic_occlusion`) and every model runs the clip from the zero state;
-what counts is its prediction for the clip's last frame. Trunk features are computed once per
-image and trunk, so many models cost little more than one.
+what counts is its prediction for the clip's last frame. The occluded clips are made once and
+trunk features computed once per image and trunk, so many models cost little more than one.
 """
 
 from __future__ import annotations
@@ -20,10 +20,11 @@ from typing import Mapping, Sequence
 import numpy as np
 import torch
 
+from roar_lab.data.dataset import frame_inputs, stack_frames
 from roar_lab.data.episode import EpisodeReader, Frame
 from roar_lab.data.feature_cache import trunk_key
 from roar_lab.data.preprocess import decode_rgb, normalise_image
-from roar_lab.viz.outputs import model_frame_outputs
+from roar_lab.eval.runner import run_chunk
 from roar_lab.viz.review import ReviewModel
 from roar_lab.viz.synthetic_occlusion import SyntheticOcclusion, occlude_last
 
@@ -100,19 +101,41 @@ def read_clip(clip: Clip) -> list[Frame]:
         return reader.frames_range(clip.start, clip.stop)
 
 
-def occlusion_sweep(models: Mapping[str, ReviewModel], clips: Sequence[Clip], ks: Sequence[int],
-                    occlusion: SyntheticOcclusion, features: TrunkFeatures | None = None
-                    ) -> dict[str, np.ndarray]:
-    """{model: (clips, len(ks), T) failure probabilities of each occluded clip's last frame}."""
-    features = features or TrunkFeatures()
-    horizon = {name: entry.model.horizon for name, entry in models.items()}
-    results = {name: np.full((len(clips), len(ks), horizon[name]), np.nan) for name in models}
-    for clip_index, clip in enumerate(clips):
+def occlude_clips(clips: Sequence[Clip], ks: Sequence[int], occlusion: SyntheticOcclusion
+                  ) -> list[list[list[Frame]]]:
+    """[clip][k index] -> the clip's frames with its last k occluded (made once, for all models)."""
+    occluded = []
+    for clip in clips:
         frames = read_clip(clip)
-        for k_index, k in enumerate(ks):
-            occluded = occlude_last(frames, k, occlusion)
-            for name, entry in models.items():
-                outputs = model_frame_outputs(entry.model, occluded, entry.preprocess,
-                                              entry.reset_state, features.of(entry, occluded))
-                results[name][clip_index, k_index] = outputs[-1].failure_probs
+        occluded.append([occlude_last(frames, k, occlusion) for k in ks])
+    return occluded
+
+
+def _window_batch(entry: ReviewModel, frames: Sequence[Frame], features: TrunkFeatures
+                  ) -> dict[str, torch.Tensor]:
+    """A (1, S, ...) batch of a clip, camera as trunk features."""
+    sample = stack_frames([frame_inputs(frame, entry.preprocess, with_camera=False)
+                           for frame in frames])
+    sample["camera"] = features.of(entry, frames)
+    device = next(entry.model.parameters()).device
+    return {name: torch.from_numpy(value[None]).to(device) for name, value in sample.items()}
+
+
+@torch.no_grad()
+def occlusion_sweep(models: Mapping[str, ReviewModel], occluded: Sequence[Sequence[Sequence[Frame]]],
+                    features: TrunkFeatures | None = None) -> dict[str, np.ndarray]:
+    """{model: (clips, ks, T) failure probabilities of each occluded clip's last frame}, every
+    clip run as one window from the zero state (`occluded` from `occlude_clips`)."""
+    features = features or TrunkFeatures()
+    shape = (len(occluded), len(occluded[0]) if occluded else 0)
+    results = {}
+    for name, entry in models.items():
+        entry.model.eval()
+        probs = np.full((*shape, entry.model.horizon), np.nan)
+        for clip_index, per_k in enumerate(occluded):
+            for k_index, frames in enumerate(per_k):
+                outputs = run_chunk(entry.model, _window_batch(entry, frames, features), None,
+                                    entry.reset_state)
+                probs[clip_index, k_index] = outputs.failure_probs[0, -1].float().cpu().numpy()
+        results[name] = probs
     return results
