@@ -37,3 +37,16 @@ def test_label_cli_reports_bad_files_and_goes_on(tmp_path):
                             capture_output=True, text=True)
     assert result.returncode == 1
     assert "broken.mcap" in result.stderr and "episodes labelled: 1" in result.stdout
+
+
+def test_relabelling_with_unchanged_labels_leaves_the_file_alone(tmp_path):
+    bag = write_bag(tmp_path / "run.bag", BagPlan(duration_s=4, occluded_lidar_s=(1.0, 2.0)))
+    convert_main(["--format", "rosbag1", "--workers", "1", "--out", str(tmp_path / "ep"), str(bag)])
+    (path,) = list_episodes(tmp_path / "ep")
+    label = [sys.executable, "-m", "roar_lab.label", str(tmp_path / "ep")]
+    subprocess.run(label, capture_output=True, check=True)  # the converter's labels again
+    stamp, content = path.stat().st_mtime_ns, path.read_bytes()
+    subprocess.run(label, capture_output=True, check=True)
+    assert path.stat().st_mtime_ns == stamp and path.read_bytes() == content  # caches stay valid
+    subprocess.run(label + ["--lidar-median-m", "0.1"], capture_output=True, check=True)
+    assert path.read_bytes() != content  # new thresholds: a new record, the file is rewritten

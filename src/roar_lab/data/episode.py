@@ -538,7 +538,8 @@ def relabel_episode(
 
     The file is read once; `make_labels` gets the frames' JPEG bytes and (N, beams) LiDAR ranges and
     returns one label per frame and the labeller record for the metadata. Every other message is
-    copied byte for byte.
+    copied byte for byte. When neither the labels nor the record change, the file is left as it
+    is (same bytes, same modification time), so caches keyed on it stay valid.
     """
     path = Path(path)
     with EpisodeReader(path) as reader:
@@ -552,10 +553,14 @@ def relabel_episode(
         labels, labeller = make_labels(jpegs, ranges)
         if len(labels) != len(raw):
             raise ValueError(f"{path}: {len(labels)} occlusion labels for {len(raw)} frames")
+        encoded = [encode_occlusion(label) for label in labels]
+        if (labeller == reader.metadata.labeller
+                and all(payloads.get(TOPIC_OCCLUSION) == new for new, (_, payloads) in zip(encoded, raw))):
+            return labels
         metadata = dataclasses.replace(reader.metadata, labeller=labeller)
     with EpisodeWriter(path, metadata) as writer:
-        for label, (log_time, payloads) in zip(labels, raw):
-            payloads[TOPIC_OCCLUSION] = encode_occlusion(label)
+        for occlusion, (log_time, payloads) in zip(encoded, raw):
+            payloads[TOPIC_OCCLUSION] = occlusion
             writer.copy_frame(log_time, payloads)
     return labels
 
