@@ -111,3 +111,13 @@ def test_summary_checks_claims_on_the_tables_present(tmp_path):
     assert best["Holds here"] == "no" and "Fixed Occlusion 0.700" in best["Numbers"]
     assert len(claims) == 4  # only Table III's claims: the others' tables are not there
     assert "Not checked" in (tmp_path / "summary.md").read_text()
+
+
+def test_multiruns_deal_seeds_over_the_jobs():
+    from roar_lab.experiments.runs import multirun_groups, run_keys
+    keys = run_keys(["roar"], ["none", "no_state"], 5)
+    assert multirun_groups(keys, 1) == [("roar", "none", [0, 1, 2, 3, 4]),
+                                        ("roar", "no_state", [0, 1, 2, 3, 4])]
+    assert multirun_groups(keys, 2) == [("roar", "none", [0, 2, 4]), ("roar", "none", [1, 3]),
+                                        ("roar", "no_state", [0, 2, 4]), ("roar", "no_state", [1, 3])]
+    assert multirun_groups(run_keys(["paad"], ["none"], 1), 4) == [("paad", "none", [0])]

@@ -99,6 +99,16 @@ def multirun_command(workspace: Workspace, model: str, ablation: str, seeds: lis
             "hydra.sweep.subdir=seed${seed}"]
 
 
+def multirun_groups(keys: list[RunKey], jobs: int) -> list[tuple[str, str, list[int]]]:
+    """(model, ablation, seeds) multiruns; with several jobs each group's seeds are dealt over
+    `jobs` multiruns, so that the last group does not train alone on one core."""
+    groups: dict[tuple[str, str], list[int]] = {}
+    for key in keys:
+        groups.setdefault((key.model, key.ablation), []).append(key.seed)
+    return [(model, ablation, seeds[start::jobs]) for (model, ablation), seeds in groups.items()
+            for start in range(min(jobs, len(seeds)))]
+
+
 def ensure_runs(workspace: Workspace, keys: list[RunKey]) -> list[RunRecord]:
     """Train the runs of `keys` that are not finished (`scale.jobs` multiruns at once); every
     group is tried even when one fails (and a multirun runs all its seeds even when one fails);
@@ -106,14 +116,12 @@ def ensure_runs(workspace: Workspace, keys: list[RunKey]) -> list[RunRecord]:
     missing = sorted(key for key in keys if not is_finished(workspace.runs, key))
     if missing:
         build_feature_cache(workspace, sorted({key.seed for key in missing}))
-        groups: dict[tuple[str, str], list[int]] = {}
-        for key in missing:
-            groups.setdefault((key.model, key.ablation), []).append(key.seed)
-        print(f"== training {len(missing)} runs in {len(groups)} multiruns, "
-              f"{workspace.scale.jobs} at once", flush=True)
-        with ThreadPoolExecutor(max_workers=max(1, workspace.scale.jobs)) as pool:
-            results = list(pool.map(lambda item: _train_group(workspace, *item[0], item[1]),
-                                    groups.items()))
+        jobs = max(1, workspace.scale.jobs)
+        multiruns = multirun_groups(missing, jobs)
+        print(f"== training {len(missing)} runs in {len(multiruns)} multiruns, {jobs} at once",
+              flush=True)
+        with ThreadPoolExecutor(max_workers=jobs) as pool:
+            results = list(pool.map(lambda group: _train_group(workspace, *group), multiruns))
         failed = [message for message in results if message]
         if failed:
             raise RunsFailed("training failed:\n" + "\n".join(failed))
@@ -124,7 +132,7 @@ def _train_group(workspace: Workspace, model: str, ablation: str, seeds: list[in
     """One multirun; returns None on success, else what failed and where its log is."""
     folder = workspace.runs / f"{model}_{ablation}"
     folder.mkdir(parents=True, exist_ok=True)
-    log = folder / f"train-{time.strftime('%Y%m%d-%H%M%S')}-{os.getpid()}.log"
+    log = folder / f"train-{time.strftime('%Y%m%d-%H%M%S')}-seeds{'_'.join(map(str, seeds))}.log"
     env = dict(os.environ)
     if workspace.scale.jobs > 1:  # parallel runs must not oversubscribe the cores
         env.setdefault("OMP_NUM_THREADS", "1")
