@@ -1,19 +1,36 @@
 """Copy an experiment folder's tables and figures into the repository and index them.
 
-    python experiments/publish_results.py experiments_out/cpu experiments/results/cpu
+    python experiments/publish_results.py experiments_out/cpu experiments/results/cpu \
+        --readme experiments/README.md
 
 Copies `*.md`, `*.csv` and `*.png` (not runs, data or recordings) and writes `DEST/README.md`:
 every table's markdown, in recipe order, with its figures, exactly as the recipes wrote them.
+`--readme` also puts that text between the file's `<!-- results:begin -->` and
+`<!-- results:end -->` markers (figure links relative to that file).
 """
 
 import argparse
+import os
 import shutil
 import sys
 from pathlib import Path
 
+BEGIN, END = "<!-- results:begin -->", "<!-- results:end -->"
 ORDER = ("summary", "table1", "table2", "table3", "fig4", "fig5", "occlusion")
 FIGURES = {"table1": ["table1_pr_curves"], "table3": ["table3_pr_curves"], "fig4": ["fig4"],
            "fig5": ["fig5"], "occlusion": ["occlusion"]}
+
+
+def results_text(source: Path, present: list[str], figures: Path) -> str:
+    """Each result's markdown (headings one level down) followed by its figures."""
+    sections = []
+    for name in present:
+        text = (source / f"{name}.md").read_text()
+        links = [f"![{figure}]({(figures / f'{figure}.png').as_posix()})"
+                 for figure in FIGURES.get(name, []) if (source / f"{figure}.png").exists()]
+        sections.append(text.replace("\n# ", "\n## ").replace("# ", "## ", 1)
+                        + ("\n" + "\n\n".join(links) + "\n" if links else ""))
+    return "\n".join(sections)
 
 
 def main() -> int:
@@ -21,6 +38,7 @@ def main() -> int:
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("source", type=Path, help="the experiments' --out folder")
     parser.add_argument("dest", type=Path, help="where the results go in the repository")
+    parser.add_argument("--readme", type=Path, help="a markdown file with the results markers")
     args = parser.parse_args()
     present = [name for name in ORDER if (args.source / f"{name}.md").exists()]
     if not present:
@@ -31,16 +49,19 @@ def main() -> int:
     for path in sorted(args.source.glob("*")):
         if path.suffix in (".md", ".csv", ".png"):
             shutil.copy2(path, args.dest / path.name)
-    sections = []
-    for name in present:
-        text = (args.source / f"{name}.md").read_text()
-        figures = [f"![{figure}]({figure}.png)" for figure in FIGURES.get(name, [])
-                   if (args.source / f"{figure}.png").exists()]
-        sections.append(text.replace("\n# ", "\n## ").replace("# ", "## ", 1)
-                        + ("\n" + "\n\n".join(figures) + "\n" if figures else ""))
     index = ("# Results\n\nCopied from the experiment folder by `experiments/publish_results.py`;"
              " every table and figure below was written by `python -m roar_lab.experiments`.\n\n")
-    (args.dest / "README.md").write_text(index + "\n".join(sections))
+    (args.dest / "README.md").write_text(index + results_text(args.source, present, Path(".")))
+    if args.readme:
+        text = args.readme.read_text()
+        if BEGIN not in text or END not in text:
+            print(f"{args.readme}: no {BEGIN} ... {END} markers", file=sys.stderr)
+            return 1
+        figures = Path(os.path.relpath(args.dest, args.readme.parent))
+        head, rest = text.split(BEGIN, 1)
+        body = results_text(args.source, present, figures).replace("\n## ", "\n### ")
+        args.readme.write_text(head + BEGIN + "\n" + body.replace("## ", "### ", 1) + END
+                               + rest.split(END, 1)[1])
     print(f"published {len(present)} results to {args.dest}")
     return 0
 
