@@ -90,14 +90,21 @@ def project_path(path_xy: np.ndarray, config: PreprocessConfig) -> np.ndarray:
     return np.stack([u, v], axis=1)
 
 
-def rasterise_path(path_xy: np.ndarray, config: PreprocessConfig) -> np.ndarray:
-    """The planned path drawn white (width 6, round joints) on black, ROI rows only: (1, 128, 320)."""
-    canvas = np.zeros((config.image_height, config.image_width), dtype=np.uint8)
+def draw_path(image: np.ndarray, path_xy: np.ndarray, config: PreprocessConfig, color,
+              thickness: int) -> np.ndarray:
+    """Draw the planned path, projected into the camera, onto `image` in place (and return it)."""
     pixels = project_path(np.asarray(path_xy), config)
     if len(pixels) >= 1:
         points = np.clip(np.round(pixels), -10_000, 10_000).astype(np.int32).reshape(-1, 1, 2)
-        cv2.polylines(canvas, [points], isClosed=False, color=255, thickness=config.path_line_px,
+        cv2.polylines(image, [points], isClosed=False, color=color, thickness=thickness,
                       lineType=cv2.LINE_8)
+    return image
+
+
+def rasterise_path(path_xy: np.ndarray, config: PreprocessConfig) -> np.ndarray:
+    """The planned path drawn white (width 6, round joints) on black, ROI rows only: (1, 128, 320)."""
+    canvas = np.zeros((config.image_height, config.image_width), dtype=np.uint8)
+    draw_path(canvas, path_xy, config, color=255, thickness=config.path_line_px)
     roi = canvas[config.path_roi_top:]
     return (roi.astype(np.float32) * np.float32(1.0 / 255.0))[None]
 

@@ -1,8 +1,8 @@
 """python -m roar_lab.experiments NAME --scale smoke|cpu|paper --out DIR
 
 Runs one recipe (or `all` of them) and writes its tables (`DIR/NAME.md`, `DIR/NAME.csv`) and
-figures (`DIR/NAME*.png`). Recipes of one DIR share its simulated data and its training runs; a
-re-run trains only what is missing.
+figures (`DIR/NAME*.png`). Recipes of one DIR share its simulated data (made when a recipe first
+needs runs) and its training runs; a re-run trains only what is missing.
 """
 
 from __future__ import annotations
@@ -48,7 +48,6 @@ def main(argv: list[str] | None = None) -> int:
     command = " ".join(["python -m roar_lab.experiments", *arguments])
     workspace = Workspace(out, scale, command)
     started = time.perf_counter()
-    workspace.prepare()
     names = (*RECIPES, *EXTRA) if args.name == "all" else (args.name,)
     try:
         for name in names:

@@ -12,21 +12,19 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-import cv2
 import matplotlib.pyplot as plt
 import numpy as np
 
 from roar_lab.build import data_settings
-from roar_lab.checkpoints import load_model
 from roar_lab.data.episode import EpisodeReader
-from roar_lab.data.preprocess import PreprocessConfig, decode_rgb, project_path
+from roar_lab.data.preprocess import PreprocessConfig, decode_rgb, draw_path
 from roar_lab.experiments.aggregate import best_record
+from roar_lab.experiments.names import PAPER_THRESHOLD
 from roar_lab.experiments.predictions import SplitPredictions, run_predictions
 from roar_lab.experiments.report import Table, save_figure, write_tables
-from roar_lab.experiments.runs import ensure_runs, run_keys
+from roar_lab.experiments.runs import ensure_runs, run_config, run_keys
 from roar_lab.experiments.workspace import Workspace, run_stage
 
-PAPER_THRESHOLD = 0.5  # paper Fig. 4: the red line
 SHOWN_FRAMES = 3  # paper: three sequential frames
 CONTEXT_FRAMES = 30  # frames either side in the score timeline
 
@@ -65,8 +63,8 @@ def run(workspace: Workspace) -> list[Path]:
                    "ROAR": run_predictions(roar.path, "test")}
     example = choose_example(predictions["ROAR"])
     episode_path = Path(predictions["ROAR"].episode_paths[example.episode])
-    _, cfg = load_model(roar.path)
-    figure = fig4_figure(episode_path, example, predictions, data_settings(cfg).preprocess)
+    figure = fig4_figure(episode_path, example, predictions,
+                         data_settings(run_config(roar)).preprocess)
     written = write_tables(workspace.root, "fig4", [example_table(example, episode_path, predictions)],
                            header=workspace.header("Fig. 4"))
     written.append(save_figure(figure, workspace.output("fig4.png")))
@@ -129,11 +127,7 @@ def fig4_figure(episode_path: Path, example: Example, predictions: dict, config:
 
 def _camera_with_path(frame, config: PreprocessConfig) -> np.ndarray:
     rgb = np.ascontiguousarray(decode_rgb(frame.jpeg, config))
-    pixels = project_path(np.asarray(frame.path_xy), config)
-    if len(pixels):
-        points = np.clip(np.round(pixels), -10_000, 10_000).astype(np.int32).reshape(-1, 1, 2)
-        cv2.polylines(rgb, [points], isClosed=False, color=(40, 90, 255), thickness=2)
-    return rgb
+    return draw_path(rgb, frame.path_xy, config, color=(40, 90, 255), thickness=2)
 
 
 def _score_timeline(axis, example: Example, predictions: dict) -> None:

@@ -9,7 +9,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from roar_lab.experiments.aggregate import best_record
-from roar_lab.experiments.names import MODEL_NAMES
+from roar_lab.experiments.names import MODEL_NAMES, PAPER_THRESHOLD
 from roar_lab.experiments.report import Table, save_figure, write_tables
 from roar_lab.experiments.runs import ensure_runs, load_run_model, run_keys, test_episodes
 from roar_lab.experiments.synthetic import occlude_clips, occlusion_sweep, select_clips
@@ -17,7 +17,6 @@ from roar_lab.experiments.workspace import Workspace
 from roar_lab.viz.synthetic_occlusion import SyntheticOcclusion
 
 MODELS = ("paad", "roar")
-PAPER_THRESHOLD = 0.5  # paper Figs. 4-5: the red line
 
 
 def run(workspace: Workspace) -> list[Path]:

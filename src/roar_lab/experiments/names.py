@@ -7,6 +7,7 @@ MODALITIES = {"cnn_lstm": "Image-Only", "io_roar": "Image-Only"}  # the others: 
 ABLATION_ORDER = ("no_state", "no_occlusion", "fixed_occlusion", "none")  # paper Table III
 ABLATION_NAMES = {"no_state": "No State", "no_occlusion": "No Occlusion",
                   "fixed_occlusion": "Fixed Occlusion", "none": "ROAR"}
+PAPER_THRESHOLD = 0.5  # paper Figs. 4-5: the anomaly probability threshold (red line)
 
 
 def modality(model: str) -> str:

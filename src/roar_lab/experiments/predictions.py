@@ -7,13 +7,12 @@ so curves and occlusion statistics need no second pass; it is rebuilt when the c
 
 from __future__ import annotations
 
-import io
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from roar_lab.atomic import write_bytes_atomic
+from roar_lab.atomic import atomic_output
 from roar_lab.build import datamodule_from_config
 from roar_lab.checkpoints import load_task, resolve_checkpoint
 from roar_lab.eval.runner import run_episodes
@@ -48,9 +47,8 @@ def run_predictions(run: Path, split: str = "test", reset_state: bool = False) -
             return SplitPredictions(**{key: stored[key] for key in stored.files if key != "episode_paths"},
                                     episode_paths=[str(p) for p in stored["episode_paths"]])
     predictions = compute_predictions(checkpoint, split, reset_state)
-    buffer = io.BytesIO()
-    np.savez(buffer, **{**vars(predictions), "episode_paths": np.array(predictions.episode_paths)})
-    write_bytes_atomic(path, buffer.getvalue())
+    with atomic_output(path) as file:
+        np.savez(file, **{**vars(predictions), "episode_paths": np.array(predictions.episode_paths)})
     return predictions
 
 

@@ -8,7 +8,6 @@ from __future__ import annotations
 import csv
 import io
 import math
-import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -17,7 +16,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from roar_lab.atomic import temporary_path, write_text_atomic  # noqa: E402
+from roar_lab.atomic import atomic_output, write_text_atomic  # noqa: E402
 
 
 @dataclass
@@ -71,12 +70,9 @@ def write_tables(out: Path, name: str, tables: list[Table], header: str = "") ->
 
 def save_figure(figure, path: Path) -> Path:
     """Save a matplotlib figure as PNG atomically and close it."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    temporary = temporary_path(path)
     try:
-        figure.savefig(temporary, format="png", dpi=120, bbox_inches="tight")
-        os.replace(temporary, path)
+        with atomic_output(path) as file:
+            figure.savefig(file, format="png", dpi=120, bbox_inches="tight")
     finally:
-        temporary.unlink(missing_ok=True)
         plt.close(figure)
     return path

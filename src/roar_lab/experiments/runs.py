@@ -115,6 +115,7 @@ def ensure_runs(workspace: Workspace, keys: list[RunKey]) -> list[RunRecord]:
     RunsFailed then names the failed ones."""
     missing = sorted(key for key in keys if not is_finished(workspace.runs, key))
     if missing:
+        workspace.prepare()
         build_feature_cache(workspace, sorted({key.seed for key in missing}))
         jobs = max(1, workspace.scale.jobs)
         multiruns = multirun_groups(missing, jobs)
@@ -179,7 +180,12 @@ def load_run_model(record: RunRecord, reset_state: bool = False) -> ReviewModel:
     return ReviewModel(model, data_settings(cfg).preprocess, reset_state)
 
 
+def run_config(record: RunRecord) -> DictConfig:
+    """The resolved configuration a run was trained with (its `.hydra/config.yaml`)."""
+    return OmegaConf.load(record.path / ".hydra" / "config.yaml")
+
+
 def test_episodes(record: RunRecord) -> list[Path]:
     """The test episodes of the data a run was trained on, in order."""
-    cfg = OmegaConf.load(record.path / ".hydra" / "config.yaml")
+    cfg = run_config(record)
     return [path for path in list_episodes(cfg.data.root) if read_episode_info(path).split == "test"]

@@ -7,6 +7,7 @@ what the paper reports and whether it holds here, with the numbers it rests on.
 from __future__ import annotations
 
 import csv
+import operator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
@@ -24,11 +25,16 @@ class Claim:
     check: Callable[[dict], tuple[bool, str]]  # rows by name -> (holds, the numbers)
 
 
-def _greater(a: str, b: str, column: str) -> Callable[[dict], tuple[bool, str]]:
+def _greater(a: str, b: str, column: str, holds=operator.gt
+             ) -> Callable[[dict], tuple[bool, str]]:
     def check(rows: dict) -> tuple[bool, str]:
         left, right = float(rows[a][column]), float(rows[b][column])
-        return left > right, f"{a} {left:.3f} vs {b} {right:.3f}"
+        return holds(left, right), f"{a} {left:.3f} vs {b} {right:.3f}"
     return check
+
+
+def _lower(a: str, b: str, column: str) -> Callable[[dict], tuple[bool, str]]:
+    return _greater(a, b, column, holds=operator.lt)
 
 
 def _highest(name: str, column: str) -> Callable[[dict], tuple[bool, str]]:
@@ -36,13 +42,6 @@ def _highest(name: str, column: str) -> Callable[[dict], tuple[bool, str]]:
         values = {key: float(row[column]) for key, row in rows.items()}
         best = max(values, key=values.get)
         return best == name, f"highest: {best} {values[best]:.3f}; {name} {values[name]:.3f}"
-    return check
-
-
-def _lower(a: str, b: str, column: str) -> Callable[[dict], tuple[bool, str]]:
-    def check(rows: dict) -> tuple[bool, str]:
-        left, right = float(rows[a][column]), float(rows[b][column])
-        return left < right, f"{a} {left:.3f} vs {b} {right:.3f}"
     return check
 
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 import subprocess
 import sys
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from roar_lab.experiments.machine import machine_description
@@ -45,13 +45,14 @@ def prepare_data(paths: DataPaths, preset: str, seed: int, pretrain_steps: int) 
                   "--out", str(paths.trunk), "--steps", str(pretrain_steps), "--seed", str(seed))
 
 
-@dataclass(frozen=True)
+@dataclass
 class Workspace:
     """`--out DIR` of the experiments command."""
 
     root: Path
     scale: Scale
     command: str = ""  # the command line that made the results, for their headers
+    prepared: bool = field(default=False, init=False)
 
     @property
     def data(self) -> DataPaths:
@@ -63,8 +64,11 @@ class Workspace:
         return self.root / "runs"
 
     def prepare(self) -> None:
-        prepare_data(self.data, self.scale.simulator_preset, self.scale.simulator_seed,
-                     self.scale.pretrain_steps)
+        """Make the data (once per workspace; the stages skip what earlier runs made)."""
+        if not self.prepared:
+            prepare_data(self.data, self.scale.simulator_preset, self.scale.simulator_seed,
+                         self.scale.pretrain_steps)
+            self.prepared = True
 
     def output(self, name: str) -> Path:
         self.root.mkdir(parents=True, exist_ok=True)
