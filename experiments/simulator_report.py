@@ -9,7 +9,13 @@
 3. The automatic occlusion labels against the simulator's true occlusion: precision and recall
    per sensor.
 4. Difficulty: PR-AUC (average precision over all (sample, step) pairs) of simple single-frame
-   heuristics on the test split. Above 0.8 the world would be too easy.
+   heuristics on the test split. Above 0.5 a single-frame rule would already solve the world.
+5. Occlusion and failures: the share of failures with a total occlusion (both labels) in their
+   last 10 frames, and the share of total-occlusion frames that are harmless (no failure in the
+   horizon); the failure mechanisms and the causes of the true occlusions.
+6. Reference learner (`roar_lab.eval.reference`): gradient-boosted trees per horizon step on
+   hand-made sensor features, memoryless and with history; test PR-AUC, and the false-alarm rate
+   on harmless total-occlusion frames at the threshold that gives recall 0.6.
 """
 
 from __future__ import annotations
@@ -140,11 +146,67 @@ def difficulty(splits: dict[str, list], split: str = "test") -> None:
                                                         ranks["low image variance"])
     positive = labels.mean()
     print(f"heuristic PR-AUC on {split} (pairs: {labels.size}, positive {positive:.1%}; "
-          f"too easy above 0.8):")
+          f"a single-frame rule should stay below 0.5):")
     for name, score in scores.items():
         pairs = np.repeat(score[:, None], labels.shape[1], axis=1)
         ap = average_precision_score(labels.ravel(), pairs.ravel())
         print(f"  {name:34s} {ap:.3f}")
+
+
+def occlusion_and_failures(splits: dict[str, list], window: int = 10) -> None:
+    """Total occlusions before failures and in harmless driving; mechanisms; occlusion causes."""
+    for split, arrays in sorted(splits.items()):
+        failed = [a for a in arrays if a.failure[-1].all()]
+        total = [a.camera_occluded & a.lidar_occluded for a in arrays]
+        before = sum(bool(t[-window:].any()) for a, t in zip(arrays, total) if a.failure[-1].all())
+        harmless = sum(int(np.sum(t & ~a.failure.any(axis=1))) for a, t in zip(arrays, total))
+        frames = sum(int(t.sum()) for t in total)
+        print(f"{split}: failures with a total occlusion in their last {window} frames "
+              f"{before}/{len(failed)} = {before / max(len(failed), 1):.1%} (target >= 25 %); "
+              f"harmless total-occlusion frames {harmless}/{frames} = "
+              f"{harmless / max(frames, 1):.1%} (target >= 70 %)")
+        truth = [a.truth for a in arrays if a.truth is not None]
+        if truth and "failure_mechanism" in truth[0]:
+            mechanisms = _counts(str(a.truth["failure_mechanism"][-1]) for a in failed)
+            share = ", ".join(f"{k} {v} ({v / max(len(failed), 1):.0%})"
+                              for k, v in mechanisms.most_common())
+            print(f"  failure mechanisms: {share}")
+        if truth and "occlusion_cause" in truth[0]:
+            causes = _counts(c for t in truth for c in t["occlusion_cause"] if c)
+            print("  true occlusion frames by cause: "
+                  + ", ".join(f"{k} {v}" for k, v in causes.most_common()))
+
+
+def _counts(values):
+    from collections import Counter
+
+    return Counter(values)
+
+
+def reference_learner(episodes: Path, seeds=(0,)) -> None:
+    """Memoryless and history reference learners: test PR-AUC and harmless-occlusion alarms."""
+    from roar_lab.data.episode import EpisodeReader, list_episodes
+    from roar_lab.eval.reference import episode_features, evaluate_reference
+
+    start = time.perf_counter()
+    split_features: dict[str, list] = {}
+    for path in list_episodes(episodes):
+        with EpisodeReader(path) as reader:
+            split = reader.metadata.split
+        split_features.setdefault(split, []).append(episode_features(path))
+    print(f"reference learner: features of {sum(map(len, split_features.values()))} episodes in "
+          f"{time.perf_counter() - start:.0f} s")
+    for seed in seeds:
+        start = time.perf_counter()
+        results = evaluate_reference(split_features["train"], split_features["test"], seed=seed)
+        memoryless, history = results["memoryless"], results["history"]
+        ratio = memoryless.false_alarm_rate / history.false_alarm_rate \
+            if history.false_alarm_rate > 0 else float("inf")
+        print(f"  trees seed {seed} ({time.perf_counter() - start:.0f} s): test PR-AUC memoryless "
+              f"{memoryless.pr_auc:.3f}, history {history.pr_auc:.3f} (target >= 0.70); "
+              f"false alarms on {history.harmless_total_occlusion_frames} harmless "
+              f"total-occlusion frames at recall 0.6: memoryless {memoryless.false_alarm_rate:.3f}, "
+              f"history {history.false_alarm_rate:.3f} (ratio {ratio:.2f}, target >= 2)")
 
 
 def main() -> None:
@@ -167,6 +229,8 @@ def main() -> None:
     label_statistics(args.preset, splits)
     labeller_agreement(splits)
     difficulty(splits)
+    occlusion_and_failures(splits)
+    reference_learner(episodes)
 
 
 if __name__ == "__main__":

@@ -1,0 +1,231 @@
+"""Reference learner: gradient-boosted trees on hand-made per-frame sensor features.
+
+A yardstick for the networks and for the simulator: scikit-learn's
+``HistGradientBoostingClassifier``, one per horizon step, on features computed from an episode's
+own sensor data (LiDAR ranges, planned path, a decoded camera image; never the ground truth).
+Two variants:
+
+- ``memoryless``: the current frame's features only;
+- ``history``: the same plus their changes over the last 1 and 3 frames (NaN where the episode
+  has no such frame), which is how a detector with a memory can tell a brief harmless occlusion
+  from the last frames of a drift into the row.
+
+``false_alarm_rate`` asks what the paper's thesis asks: at the threshold that gives a detector a
+chosen recall, how many frames with both sensors occluded but no failure ahead raise an alarm.
+
+Needs scikit-learn (``pip install -e '.[experiments]'``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from .metrics import average_precision
+
+VARIANTS = ("memoryless", "history")
+HISTORY_LAGS = (1, 3)  # changes over the last 1 and 3 frames
+LIDAR_FAR_M = 10.0  # no return counts as this far
+LEAF_RANGE_M = 0.3  # paper: LiDAR occlusion threshold; closer returns are leaves on the sensor
+SECTOR_EDGES_DEG = np.linspace(-67.5, 67.5, 10)  # nine 15-degree sectors ahead
+IMAGE_GRID = (4, 4)  # rows x columns of the image's block means
+
+
+@dataclass
+class EpisodeFeatures:
+    """Per-frame features, labels and occlusion labels of one episode."""
+
+    features: np.ndarray  # (frames, FEATURE_NAMES)
+    failure: np.ndarray  # (frames, horizon)
+    total_occlusion: np.ndarray  # (frames,) both occlusion labels set
+    name: str = ""
+
+
+def lidar_features(ranges_m: np.ndarray, start_angle_rad: float, end_angle_rad: float) -> list:
+    """Near-return fraction, sector minima, corridor ahead, row lines left and right."""
+    ranges = np.asarray(ranges_m, dtype=np.float64)
+    angles = np.linspace(start_angle_rad, end_angle_rad, len(ranges))
+    centre = np.abs(angles) <= np.radians(107.5)  # paper: the centre 215 degrees
+    valid = np.isfinite(ranges) & (ranges > 0)
+    near = ~valid & (ranges == 0) | valid & (ranges < LEAF_RANGE_M)
+    far = valid & (ranges >= LEAF_RANGE_M)
+    clipped = np.where(valid, ranges, LIDAR_FAR_M)
+    out = [near[centre].mean(), float(np.median(clipped[centre]))]
+    degrees = np.degrees(angles)
+    for low, high in zip(SECTOR_EDGES_DEG[:-1], SECTOR_EDGES_DEG[1:]):
+        sector = far & (degrees >= low) & (degrees < high)
+        out.append(float(ranges[sector].min()) if sector.any() else LIDAR_FAR_M)
+    x, y = ranges[far] * np.cos(angles[far]), ranges[far] * np.sin(angles[far])
+    corridor = (np.abs(y) < 0.2) & (x > 0.05) & (x < 4.0)
+    ahead = float(x[corridor].min()) if corridor.any() else 5.0
+    front = corridor & (x < ahead + 0.3)
+    out += [ahead, float(np.sum(corridor & (x < 2.5))),
+            float(np.ptp(y[front])) if front.any() else 0.0]
+    for side in (1.0, -1.0):
+        for low, high in ((0.3, 1.5), (1.5, 3.0)):
+            band = (x > low) & (x < high) & (side * y > 0.1) & (side * y < 0.8)
+            out.append(float(np.median(side * y[band])) if band.sum() >= 5 else np.nan)
+    return out
+
+
+def path_features(path_xy: np.ndarray) -> list:
+    """Reach, lateral offsets along the plan and its largest lateral excursion."""
+    path = np.asarray(path_xy, dtype=np.float64).reshape(-1, 2)[:9]
+    if len(path) == 0 or not np.isfinite(path).all():
+        return [np.nan] * 6
+    picks = [path[min(i, len(path) - 1), 1] for i in (2, 5, 8)]
+    return [float(np.abs(path[-1, 0])), *picks, float(np.abs(path[:, 1]).max()),
+            float(path[-1, 1] - path[0, 1])]
+
+
+def image_features(jpeg: bytes) -> list:
+    """Brightness, contrast, sharpness, block means of brightness and greenness, ground colour."""
+    image = cv2.imdecode(np.frombuffer(jpeg, np.uint8), cv2.IMREAD_REDUCED_COLOR_4)
+    if image is None:
+        raise ValueError("undecodable camera image")
+    image = image.astype(np.float32)
+    grey = image.mean(axis=2)
+    green = image[..., 1] - 0.5 * (image[..., 0] + image[..., 2])
+    rows, cols = IMAGE_GRID
+    h, w = grey.shape
+    blocks = lambda a: a[: h - h % rows, : w - w % cols].reshape(
+        rows, h // rows, cols, w // cols).mean(axis=(1, 3)).ravel()
+    ground = image[h * 3 // 4:, w // 4: w * 3 // 4].reshape(-1, 3).mean(axis=0)
+    return [float(grey.mean()), float(grey.std()), float(cv2.Laplacian(grey, cv2.CV_32F).var()),
+            *blocks(grey), *blocks(green), *ground]
+
+
+FEATURE_NAMES = (
+    ["lidar_near_fraction", "lidar_centre_median"]
+    + [f"lidar_sector{i}_min" for i in range(len(SECTOR_EDGES_DEG) - 1)]
+    + ["corridor_ahead", "corridor_points", "corridor_width"]
+    + [f"row_{side}_{band}" for side in ("left", "right") for band in ("near", "far")]
+    + ["path_reach", "path_y3", "path_y6", "path_y9", "path_max_abs_y", "path_shift"]
+    + ["image_mean", "image_std", "image_sharpness"]
+    + [f"image_grey_{i}" for i in range(IMAGE_GRID[0] * IMAGE_GRID[1])]
+    + [f"image_green_{i}" for i in range(IMAGE_GRID[0] * IMAGE_GRID[1])]
+    + ["ground_b", "ground_g", "ground_r"]
+)
+
+
+def episode_features(path: str | Path) -> EpisodeFeatures:
+    """Features of every frame of one episode file (one pass, images decoded at 1/4 size)."""
+    from roar_lab.data.episode import EpisodeReader
+
+    rows, failure, total = [], [], []
+    with EpisodeReader(path) as reader:
+        for index, frame in enumerate(reader.frames(with_images=True)):
+            try:
+                row = lidar_features(frame.lidar_ranges_m, frame.lidar_start_angle_rad,
+                                     frame.lidar_end_angle_rad)
+                row += path_features(frame.path_xy) + image_features(frame.jpeg)
+            except ValueError as error:
+                raise ValueError(f"{path}: frame {index}: {error}") from error
+            rows.append(row)
+            failure.append(frame.failure)
+            total.append(frame.occlusion.camera_occluded and frame.occlusion.lidar_occluded)
+    if not rows:
+        raise ValueError(f"{path}: episode has no frames")
+    return EpisodeFeatures(np.array(rows, dtype=np.float64), np.stack(failure).astype(np.uint8),
+                           np.array(total, dtype=bool), Path(path).stem)
+
+
+def with_history(features: np.ndarray, lags=HISTORY_LAGS) -> np.ndarray:
+    """Append the change of every feature over each lag (NaN before the episode's start)."""
+    parts = [features]
+    for lag in lags:
+        change = np.full_like(features, np.nan)
+        change[lag:] = features[lag:] - features[:-lag]
+        parts.append(change)
+    return np.concatenate(parts, axis=1)
+
+
+def design_matrix(episodes: list[EpisodeFeatures], variant: str) -> np.ndarray:
+    if variant not in VARIANTS:
+        raise ValueError(f"unknown variant {variant!r}; choose from {', '.join(VARIANTS)}")
+    per_episode = [e.features if variant == "memoryless" else with_history(e.features)
+                   for e in episodes]
+    return np.concatenate(per_episode)
+
+
+@dataclass
+class ReferenceLearner:
+    """One gradient-boosted classifier per horizon step."""
+
+    variant: str = "history"
+    max_iter: int = 300
+    learning_rate: float = 0.08
+    max_leaf_nodes: int = 31
+    seed: int = 0
+    models: list = field(default_factory=list)
+
+    def fit(self, episodes: list[EpisodeFeatures]) -> "ReferenceLearner":
+        from sklearn.ensemble import HistGradientBoostingClassifier
+
+        inputs = design_matrix(episodes, self.variant)
+        labels = np.concatenate([e.failure for e in episodes])
+        self.models = []
+        for step in range(labels.shape[1]):
+            model = HistGradientBoostingClassifier(
+                max_iter=self.max_iter, learning_rate=self.learning_rate,
+                max_leaf_nodes=self.max_leaf_nodes, early_stopping=True,
+                validation_fraction=0.15, n_iter_no_change=20, random_state=self.seed)
+            column = labels[:, step]
+            if column.min() == column.max():
+                raise ValueError(f"horizon step {step}: the training labels are all {column[0]}")
+            self.models.append(model.fit(inputs, column))
+        return self
+
+    def predict(self, episodes: list[EpisodeFeatures]) -> np.ndarray:
+        """(frames, horizon) failure probabilities, episodes concatenated in order."""
+        inputs = design_matrix(episodes, self.variant)
+        return np.stack([model.predict_proba(inputs)[:, 1] for model in self.models], axis=1)
+
+
+def threshold_at_recall(labels: np.ndarray, scores: np.ndarray, recall: float) -> float:
+    """The highest threshold whose (frame, step) pairs reach at least ``recall``."""
+    positive = np.sort(np.asarray(scores, dtype=np.float64)[np.asarray(labels, dtype=bool)])[::-1]
+    if positive.size == 0:
+        raise ValueError("no positive pairs: recall is undefined")
+    return float(positive[max(int(np.ceil(recall * positive.size)) - 1, 0)])
+
+
+def false_alarm_rate(labels: np.ndarray, scores: np.ndarray, total_occlusion: np.ndarray,
+                     recall: float = 0.6) -> tuple[float, int]:
+    """(rate, frames): harmless total-occlusion frames whose score reaches the recall threshold.
+
+    A frame is harmless when none of its horizon labels is set; it raises an alarm when any of
+    its step scores is at or above the threshold.
+    """
+    threshold = threshold_at_recall(labels, scores, recall)
+    harmless = total_occlusion & ~np.asarray(labels, dtype=bool).any(axis=1)
+    if not harmless.any():
+        return float("nan"), 0
+    alarms = (np.asarray(scores)[harmless] >= threshold).any(axis=1)
+    return float(alarms.mean()), int(harmless.sum())
+
+
+@dataclass
+class ReferenceResult:
+    variant: str
+    pr_auc: float
+    false_alarm_rate: float
+    harmless_total_occlusion_frames: int
+    scores: np.ndarray
+
+
+def evaluate_reference(train: list[EpisodeFeatures], test: list[EpisodeFeatures],
+                       recall: float = 0.6, seed: int = 0) -> dict[str, ReferenceResult]:
+    """Fit both variants on ``train`` and score them on ``test``."""
+    labels = np.concatenate([e.failure for e in test])
+    total = np.concatenate([e.total_occlusion for e in test])
+    results = {}
+    for variant in VARIANTS:
+        scores = ReferenceLearner(variant=variant, seed=seed).fit(train).predict(test)
+        rate, frames = false_alarm_rate(labels, scores, total, recall)
+        results[variant] = ReferenceResult(variant, average_precision(labels, scores), rate,
+                                           frames, scores)
+    return results
