@@ -15,12 +15,14 @@ import numpy as np
 
 from roar_lab.atomic import write_text_atomic
 from roar_lab.data.episode import (EpisodeMetadata, EpisodeWriter, Frame, TRUTH_FIELDS,
+                                   TRUTH_TEXT_FIELDS,
                                    LIDAR_END_ANGLE_RAD, LIDAR_START_ANGLE_RAD)
 from roar_lab.label.labeller import label_sequence
 from roar_lab.label.overrides import Override
 from roar_lab.label.rules import OcclusionThresholds
 
 TRUTH_FLAGS = ("camera_occluded", "lidar_occluded")
+TRUTH_OPTIONAL = ("failure_mechanism", "camera_occlusion_cause", "lidar_occlusion_cause")
 
 
 @dataclass
@@ -185,22 +187,28 @@ class SourceJob:
 # ---- ground-truth sidecars (docs/raw_logs.md) ---------------------------------------------------
 
 def read_truth_csv(path: Path, key_column: str) -> dict[str, np.ndarray]:
-    """Columns of a truth sidecar: the key column plus TRUTH_FIELDS, typed."""
+    """Columns of a truth sidecar: the key column plus TRUTH_FIELDS, typed.
+
+    The columns of simulator version 2 (TRUTH_OPTIONAL) may be missing from older sidecars.
+    """
     with open(path, newline="") as handle:
         rows = list(csv.DictReader(handle))
     if not rows:
         raise ValueError(f"{path}: empty ground-truth file")
-    missing = [name for name in (key_column, *TRUTH_FIELDS) if name not in rows[0]]
+    missing = [name for name in (key_column, *TRUTH_FIELDS)
+               if name not in rows[0] and name not in TRUTH_OPTIONAL]
     if missing:
         raise ValueError(f"{path}: ground-truth file lacks columns {missing}")
     columns: dict[str, np.ndarray] = {}
     for name in (key_column, *TRUTH_FIELDS):
+        if name not in rows[0]:
+            continue
         values = [row[name] for row in rows]
         if name == "stamp_ns":
             columns[name] = np.array([int(v) for v in values], dtype=np.int64)
         elif name in TRUTH_FLAGS:
             columns[name] = np.array([v.strip() in ("1", "true", "True") for v in values])
-        elif name in ("failure_cause", "image_name"):
+        elif name in (*TRUTH_TEXT_FIELDS, "image_name"):
             columns[name] = np.array(values, dtype=object)
         else:
             columns[name] = np.array([float(v) for v in values])
@@ -210,9 +218,11 @@ def read_truth_csv(path: Path, key_column: str) -> dict[str, np.ndarray]:
 def truth_row(columns: dict[str, np.ndarray], index: int) -> dict[str, Any]:
     row: dict[str, Any] = {}
     for name in TRUTH_FIELDS:
+        if name not in columns:
+            continue
         value = columns[name][index]
-        row[name] = (bool(value) if name in TRUTH_FLAGS else str(value) if name == "failure_cause"
-                     else float(value))
+        row[name] = (bool(value) if name in TRUTH_FLAGS else str(value)
+                     if name in TRUTH_TEXT_FIELDS else float(value))
     if not math.isfinite(row["obstacle_distance_m"]):
         row["obstacle_distance_m"] = math.inf
     return row

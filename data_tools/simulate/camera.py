@@ -15,7 +15,7 @@ import cv2
 import numpy as np
 
 from . import textures
-from .world import HAZARDS, NEAR_ROWS, RowWorld
+from .world import HAZARDS, NEAR_ROWS, WEED_KINDS, WEED_STEMS, RowWorld
 
 WIDTH, HEIGHT = 320, 240  # facts.md
 FOCAL_PX = 460.0  # facts.md
@@ -445,7 +445,7 @@ def _draw_upright_hazard(image, proj: Projector, hz, i: int, shade: float, sun) 
     name = HAZARDS[hz.kind[i]].name
     if name == "debris":
         _draw_box(image, proj, hz, i, shade)
-    elif name == "weeds":
+    elif name in WEED_KINDS:
         _draw_weeds(image, proj, hz, i, shade)
     else:
         _draw_rock(image, proj, hz, i, shade, sun)
@@ -497,7 +497,7 @@ def _draw_box(image, proj: Projector, hz, i: int, shade: float) -> None:
 
 def _draw_weeds(image, proj: Projector, hz, i: int, shade: float) -> None:
     rng = np.random.default_rng(int(hz.seed[i]))
-    blades = 10 + int(40 * hz.radius[i])
+    blades = (10 + int(40 * hz.radius[i])) * WEED_STEMS[HAZARDS[hz.kind[i]].name]
     base_angle = rng.uniform(0, 2 * np.pi, blades)
     base_dist = hz.radius[i] * np.sqrt(rng.uniform(0, 1, blades))
     bx = hz.x[i] + base_dist * np.cos(base_angle)

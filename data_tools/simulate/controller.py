@@ -26,13 +26,15 @@ ROW_GATE_M = 0.14  # points this close to the predicted row line count as row
 MIN_ROW_POINTS = 6
 LEAF_FILTER_M = 0.3  # returns closer than this are ignored (leaves brushing the sensor)
 OBSTACLE_LOOKAHEAD_M = 2.5
-OBSTACLE_CORRIDOR_M = 0.22  # in-lane points within this of the centre line can be obstacles
+OBSTACLE_CORRIDOR_M = 0.30  # in-lane points within this of the centre line can be obstacles
 SOLID_CELL_POINTS = 4  # returns in a 10 cm cell that make it solid
 MIN_OBSTACLE_WIDTH_M = 0.06
 PASSING_MARGIN_M = 0.03
 PASSING_SPEED_M_S = 0.45
 BLOCKED_SPEED_M_S = 0.25
-MAX_OFFSET_M = LANE_HALF_WIDTH_M - BODY_HALF_WIDTH_M - 0.02
+MODE_SPEED_M_S = {"follow": REFERENCE_SPEED_M_S, "passing": PASSING_SPEED_M_S,
+                  "blocked": BLOCKED_SPEED_M_S}
+MAX_OFFSET_M = LANE_HALF_WIDTH_M - BODY_HALF_WIDTH_M - 0.08
 
 
 @dataclass
@@ -60,18 +62,20 @@ class Controller:
         self.avoid_target = 0.0
         self.avoid_until = -np.inf  # odometry distance at which the avoidance target expires
         self.travelled = 0.0
+        self.mode = "follow"  # "follow" the lane, "passing" an obstacle, or "blocked"
 
     def reset(self, odometry: np.ndarray) -> None:
         """After a human reset: the robot starts centred and aligned."""
         self.offset = self.heading = 0.0
-        self.avoid_target, self.avoid_until = 0.0, -np.inf
+        self.avoid_target, self.avoid_until, self.mode = 0.0, -np.inf, "follow"
         self.last_odometry = odometry.copy()
 
-    def step(self, ranges: np.ndarray, odometry: np.ndarray) -> Command:
+    def step(self, ranges: np.ndarray, odometry: np.ndarray, row_pull_m: float = 0.0) -> Command:
+        """Perceive, plan and command; ``row_pull_m`` biases the row fit (lodged plants)."""
         self._predict(odometry)
         px, py = self._scan_points(ranges)
         along, lateral = self._to_lane(px, py)
-        self._correct(along, lateral)
+        self._correct(along, lateral, row_pull_m)
         obstacle = self._obstacle(along, lateral)
         return self._plan(obstacle)
 
@@ -94,11 +98,14 @@ class Controller:
         c, s = np.cos(self.heading), np.sin(self.heading)
         return px * c - py * s, self.offset + px * s + py * c
 
-    def _correct(self, along: np.ndarray, lateral: np.ndarray) -> None:
+    def _correct(self, along: np.ndarray, lateral: np.ndarray, row_pull_m: float) -> None:
         """Measure the row lines near their predicted place and pull the estimate towards them.
 
         Per side, the median lateral error of the points in a near and a far band gives the
-        line's offset at the robot and its slope; medians keep leaves from dragging the fit.
+        line's offset at the robot and its slope; medians keep leaves from dragging the fit, but
+        not a whole stretch of lodged plants: their pull biases the measured offset, and the
+        estimate settles ``row_pull_m`` off, which steers the robot that far towards the side
+        the pull points to.
         """
         offsets, slopes = [], []
         for side in (1.0, -1.0):
@@ -120,7 +127,7 @@ class Controller:
             return
         gain = 0.6 if len(offsets) == 2 else 0.35
         noise = self.rng.normal(0.0, [0.015, np.radians(1.2)])
-        self.offset -= gain * (float(np.mean(offsets)) + noise[0])
+        self.offset -= gain * (float(np.mean(offsets)) + row_pull_m + noise[0])
         if slopes:
             self.heading -= gain * (float(np.arctan(np.mean(slopes))) + noise[1])
 
@@ -150,17 +157,16 @@ class Controller:
         return None
 
     def _plan(self, obstacle: Obstacle | None) -> Command:
-        speed = REFERENCE_SPEED_M_S
+        """Pass the obstacle, or creep on when the lane is blocked (hoping to push through);
+        the manoeuvre lasts until the robot is past where the obstacle was last seen."""
         if obstacle is not None:
             target = self._passing_target(obstacle)
-            if target is None:  # the lane is blocked: creep on and hope to push through
-                speed, self.avoid_target = BLOCKED_SPEED_M_S, 0.0
-            else:
-                self.avoid_target = target
-                self.avoid_until = self.travelled + obstacle.along + 0.7
-                speed = PASSING_SPEED_M_S
+            self.mode = "blocked" if target is None else "passing"
+            self.avoid_target = 0.0 if target is None else target
+            self.avoid_until = self.travelled + obstacle.along + 0.7
         elif self.travelled > self.avoid_until:
-            self.avoid_target = 0.0
+            self.avoid_target, self.mode = 0.0, "follow"
+        speed = MODE_SPEED_M_S[self.mode]
         plan = self._roll_out(self.avoid_target, speed)
         omega = float(np.clip(plan[0, 2] / PLAN_DT_S, -MAX_OMEGA, MAX_OMEGA))
         return Command(speed, omega, plan)

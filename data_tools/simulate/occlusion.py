@@ -1,26 +1,51 @@
-"""Sensor occlusions: a leaf or mud on the camera lens, a leaf in front of the LiDAR, or both.
+"""Sensor occlusions: leaves or mud on the camera lens, leaves in front of the LiDAR, or both.
 
-Occlusions start at random, independently of what lies ahead (so they happen in clear rows and
-near obstacles alike), and mostly last 1-3 frames, sometimes longer. The paper gives no rates;
-the ones below give about 5 % of frames with each sensor occluded and 1.5 % with both.
+Two kinds of cause, so that one frame of occlusion is ambiguous and the recent past is not:
+- harmless: a leaf hanging into the lane brushes the sensors at random, in clear driving as
+  anywhere (cause ``hanging_leaf``); mostly 1-3 frames, sometimes longer;
+- caused by the situation (``Situation``): the body pushing into the canopy of a row
+  (``canopy_contact``, more likely the deeper it goes), the sensors inside a weed patch taller
+  than them (``weeds``), mud thrown up onto the lens while the wheels spin in it (``mud``).
+The paper gives no rates; these give about 5 % of frames with each sensor occluded.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import cv2
 import numpy as np
 
 from .lidar import BEAM_ANGLES, RANGE_MIN_M
+from .robot import CAMERA_HEIGHT_M, LIDAR_HEIGHT_M
 
-START_RATE = {"camera": 0.012, "lidar": 0.012, "both": 0.006}  # per frame
+OCCLUSION_CAUSES = ("hanging_leaf", "canopy_contact", "weeds", "mud")  # module docstring
+START_RATE = {"camera": 0.012, "lidar": 0.012, "both": 0.018}  # hanging leaves, per frame
 SHORT_DURATIONS = (1, 2, 3)
 SHORT_WEIGHTS = (0.5, 0.3, 0.2)
-LONG_FRACTION = 0.15  # events lasting 4-12 frames
+LONG_FRACTION = 0.1  # events lasting 4-12 frames
 LONG_DURATIONS = (4, 12)
-MUD_FRACTION = 0.35  # lens covers that are mud rather than a leaf
+MUD_FRACTION = 0.35  # random lens covers that are mud rather than a leaf
 PARTIAL_LIDAR_FRACTION = 0.06  # leaves that cover only part of the scan's centre
+# Canopy contact: the chance per frame rises from 0 where the body's edge is CONTACT_START_M
+# from the foliage of the nearer row to CONTACT_MAX_P once it is CONTACT_FULL_M deeper in.
+CONTACT_START_M = 0.0
+CONTACT_FULL_M = 0.08
+CONTACT_MAX_P = 0.9
+CONTACT_SENSORS = {"both": 0.6, "lidar": 0.2, "camera": 0.2}  # what a contact covers
+CONTACT_DURATIONS = (1, 2)
+WEEDS_P = 0.85  # per frame, for each sensor the weeds around it overtop
+MUD_SPLASH_P = 0.3  # per frame, times the mud's drag
+MUD_DURATIONS = (2, 6)
+
+
+@dataclass(frozen=True)
+class Situation:
+    """What the robot's surroundings can do to its sensors in this step."""
+
+    canopy_gap_m: float = 1.0  # body edge to the foliage of the nearer row (< 0: pushing in)
+    weeds_height_m: float = 0.0  # tallest weeds around the sensors (0: none)
+    mud_drag: float = 0.0  # drag of the mud the wheels are in (0: none)
 
 
 @dataclass
@@ -28,6 +53,7 @@ class LensCover:
     """A leaf or mud on the lens: a soft-edged, blurred blob over most of the image."""
 
     mud: bool
+    cause: str  # what put it there (module docstring)
     centre: tuple[float, float]  # pixels
     radius: float  # pixels
     lobes: np.ndarray  # radial shape of the outline
@@ -69,6 +95,7 @@ class LensCover:
 class LidarCover:
     """A leaf in front of the scanner: returns a few centimetres away over a wide arc."""
 
+    cause: str
     centre: float  # bearing, rad
     half_span: float  # rad
     distance: float  # m
@@ -92,7 +119,7 @@ class Occlusion:
 
 
 class OcclusionEvents:
-    """Markov process of occlusion events, advanced once per logged step."""
+    """Occlusion events, advanced once per logged step: random ones and those of the situation."""
 
     def __init__(self, rng: np.random.Generator):
         self.rng = rng
@@ -102,7 +129,7 @@ class OcclusionEvents:
         self.lidar: LidarCover | None = None
         self.lidar_left = 0
 
-    def step(self) -> Occlusion:
+    def step(self, situation: Situation = Situation()) -> Occlusion:
         self.lens_left -= 1
         self.lidar_left -= 1
         self.lens_age += 1
@@ -110,23 +137,51 @@ class OcclusionEvents:
             self.lens = None
         if self.lidar_left <= 0:
             self.lidar = None
+        self._random_leaves()
+        self._contact(situation)
+        return Occlusion(self.lens, self.lens_age, self.lidar)
+
+    def _random_leaves(self) -> None:
         u = self.rng.random(3)
         if u[0] < START_RATE["both"]:
             duration = self._duration()
-            self._start_lens(duration, mud=False)
-            self._start_lidar(duration)
+            self._start_lens(duration, "hanging_leaf", mud=False)
+            self._start_lidar(duration, "hanging_leaf")
         if u[1] < START_RATE["camera"] and self.lens is None:
-            self._start_lens(self._duration(), mud=self.rng.random() < MUD_FRACTION)
+            self._start_lens(self._duration(), "hanging_leaf",
+                             mud=self.rng.random() < MUD_FRACTION)
         if u[2] < START_RATE["lidar"] and self.lidar is None:
-            self._start_lidar(self._duration())
-        return Occlusion(self.lens, self.lens_age, self.lidar)
+            self._start_lidar(self._duration(), "hanging_leaf")
+
+    def _contact(self, situation: Situation) -> None:
+        """Leaves and mud the situation puts on the sensors (random numbers drawn every step)."""
+        rng = self.rng
+        u, pick, duration = rng.random(4), rng.random(), int(rng.integers(*CONTACT_DURATIONS,
+                                                                           endpoint=True))
+        depth = (CONTACT_START_M - situation.canopy_gap_m) / CONTACT_FULL_M
+        if u[0] < CONTACT_MAX_P * float(np.clip(depth, 0.0, 1.0)):
+            both, lidar_only = CONTACT_SENSORS["both"], CONTACT_SENSORS["lidar"]
+            if pick < both + lidar_only:
+                self._start_lidar(duration, "canopy_contact")
+            if pick < both or pick >= both + lidar_only:
+                self._start_lens(duration, "canopy_contact", mud=False)
+        if situation.weeds_height_m > LIDAR_HEIGHT_M and u[1] < WEEDS_P:
+            self._start_lidar(duration, "weeds")
+            if situation.weeds_height_m > CAMERA_HEIGHT_M:
+                self._start_lens(duration, "weeds", mud=False)
+        if u[2] < MUD_SPLASH_P * situation.mud_drag and self.lens is None:
+            self._start_lens(int(rng.integers(*MUD_DURATIONS, endpoint=True)), "mud", mud=True)
 
     def _duration(self) -> int:
         if self.rng.random() < LONG_FRACTION:
             return int(self.rng.integers(LONG_DURATIONS[0], LONG_DURATIONS[1] + 1))
         return int(self.rng.choice(SHORT_DURATIONS, p=SHORT_WEIGHTS))
 
-    def _start_lens(self, duration: int, mud: bool) -> None:
+    def _start_lens(self, duration: int, cause: str, mud: bool) -> None:
+        if self.lens is not None and self.lens_left > 0:  # already covered: it stays longer
+            self.lens_left = max(self.lens_left, duration)
+            self.lens = replace(self.lens, cause=cause)
+            return
         rng = self.rng
         n = 24
         lobes = 1.0 + 0.18 * np.convolve(rng.normal(0, 1, n + 4), np.ones(5) / 5, "valid")
@@ -138,6 +193,7 @@ class OcclusionEvents:
             drift = tuple(rng.normal(0, 6, 2))
         self.lens = LensCover(
             mud=mud,
+            cause=cause,
             centre=(rng.uniform(80, 240), rng.uniform(60, 180)),
             radius=rng.uniform(170, 300),
             lobes=lobes,
@@ -148,12 +204,17 @@ class OcclusionEvents:
         )
         self.lens_left, self.lens_age = duration, 0
 
-    def _start_lidar(self, duration: int) -> None:
+    def _start_lidar(self, duration: int, cause: str) -> None:
+        if self.lidar is not None and self.lidar_left > 0:
+            self.lidar_left = max(self.lidar_left, duration)
+            self.lidar = replace(self.lidar, cause=cause)
+            return
         rng = self.rng
         centre_span = np.radians(107.5)  # half of the centre 215 degrees the labeller looks at
         coverage = rng.uniform(0.35, 0.6) if rng.random() < PARTIAL_LIDAR_FRACTION \
             else rng.uniform(0.75, 1.25)
         self.lidar = LidarCover(
+            cause=cause,
             centre=rng.normal(0.0, np.radians(12)),
             half_span=coverage * centre_span,
             distance=rng.uniform(0.03, 0.16),

@@ -43,6 +43,7 @@ class PaadRow:
     local_index: int
     run: int
     failure: str | None
+    mechanism: str | None
     columns: str  # lidar_scan, pred_traj_x, pred_traj_y, already formatted
     truth: object
 
@@ -67,7 +68,8 @@ def simulate_paad_log(spec: LogSpec, image_folder: Path) -> PaadLog:
         plan = step.plan[:PAAD_PLAN_POSES]
         columns = ",".join([scan_text(step.ranges), list_text(plan[:, 0], "{:.4f}"),
                             list_text(plan[:, 1], "{:.4f}")])
-        log.rows.append(PaadRow(step.index, step.run, step.failure, columns, step.truth))
+        log.rows.append(PaadRow(step.index, step.run, step.failure, step.mechanism, columns,
+                                 step.truth))
     return log
 
 
@@ -90,20 +92,21 @@ class PaadSplitWriter:
         runs = sorted({row.run for row in log.rows})
         for run in runs:
             rows = [row for row in log.rows if row.run == run]
-            cause = rows[-1].failure or ""
+            cause, mechanism = rows[-1].failure or "", rows[-1].mechanism or ""
             labels = failure_labels(len(rows), bool(cause), HORIZON)
             for row, label in zip(rows, labels):
-                self._write_row(log, row, label, cause)
+                self._write_row(log, row, label, cause, mechanism)
             self.summary["failures"] += bool(cause)
         self.summary["logs"] += 1
         self.next_number += log.steps + HEADLAND_STEPS
         os.rmdir(log.image_folder)
 
-    def _write_row(self, log: PaadLog, row: PaadRow, label: np.ndarray, cause: str) -> None:
+    def _write_row(self, log: PaadLog, row: PaadRow, label: np.ndarray, cause: str,
+                   mechanism: str) -> None:
         name = f"{self.next_number + row.local_index:06d}.jpg"
         os.replace(log.image_folder / f"{row.local_index}.jpg", self.images / name)
         self.csv.write(f"{name},{row.columns},{list_text(label, '{:d}')}\n")
-        self.truth.write(f"{name},{row.truth.csv_fields(cause)}\n")
+        self.truth.write(f"{name},{row.truth.csv_fields(cause, mechanism)}\n")
         self.summary["frames"] += 1
         self.summary["anomalous"] += int(label.max())
 

@@ -22,11 +22,20 @@ BODY_REAR_M = -0.48
 BODY_HALF_WIDTH_M = 0.16
 CENTRE_X_M = (BODY_FRONT_M + BODY_REAR_M) / 2  # rotation centre in the robot frame
 SUBSTEPS = 4  # physics steps per logged step
+YAW_DRIFT_NOISE = 0.015  # rad/s per sqrt(s): uneven ground turns the robot a little
+LATERAL_SLIP_NOISE = 0.006  # m/s per sqrt(s): and pushes it sideways
+SLIP_DECAY_S = 1.5
+# The front wheels sink into deep mud: the nose dips (the scan plane meets the ground ahead, the
+# horizon rises in the image) in proportion to how far the mud's drag exceeds SINK_FROM_DRAG.
+SINK_PITCH_RAD = np.radians(7.0)
+SINK_FROM_DRAG = 0.4
+SINK_TIME_S = 0.8
 
 
 @dataclass
 class Contact:
     cause: str  # "collision", "hit_stalks", "left_row"
+    hazard: int = -1  # index of the hazard collided with
 
 
 @dataclass
@@ -41,6 +50,7 @@ class RobotState:
     yaw_drift: float = 0.0  # ground-induced yaw rate, rad/s
     lateral_slip: float = 0.0  # m/s
     bump: float = 0.0  # pitch impulse from driving over small things
+    sink: float = 0.0  # nose-down pitch of the front wheels sinking into mud
     odometry: np.ndarray = field(default_factory=lambda: np.zeros(3))  # dead-reckoned pose
 
 
@@ -70,8 +80,9 @@ class Robot:
         lag = min(1.0, h / 0.25)
         s.v += (v_cmd - s.v) * lag
         s.omega += (omega_cmd - s.omega) * lag
-        s.yaw_drift += -s.yaw_drift * h / 2.0 + 0.04 * np.sqrt(h) * rng.normal()
-        s.lateral_slip += -s.lateral_slip * h / 1.5 + 0.02 * np.sqrt(h) * rng.normal()
+        s.yaw_drift += -s.yaw_drift * h / 2.0 + YAW_DRIFT_NOISE * np.sqrt(h) * rng.normal()
+        s.lateral_slip += -s.lateral_slip * h / SLIP_DECAY_S \
+            + LATERAL_SLIP_NOISE * np.sqrt(h) * rng.normal()
         # Mud makes the wheels slip, weeds and small things hold the robot back.
         drag = float(1.0 - np.prod(1.0 - world.hazards.drag[touching])) if touching.size else 0.0
         v = s.v * (1.0 - drag)
@@ -87,6 +98,9 @@ class Robot:
         oyaw += (s.omega + 0.3 * s.yaw_drift) * h
         s.odometry = np.array([ox + s.v * np.cos(oyaw) * h, oy + s.v * np.sin(oyaw) * h, oyaw])
         self._attitude(h, bumpy=touching.size > 0 and v > 0.05)
+        mud = [world.hazards.drag[i] for i in touching if HAZARDS[world.hazards.kind[i]].name == "mud"]
+        depth = np.clip((max(mud, default=0.0) - SINK_FROM_DRAG) / (1.0 - SINK_FROM_DRAG), 0.0, 1.0)
+        s.sink += (SINK_PITCH_RAD * depth - s.sink) * min(1.0, h / SINK_TIME_S)
 
     def _attitude(self, h: float, bumpy: bool) -> None:
         """Pitch and roll from uneven ground, with jolts when driving over things."""
@@ -150,7 +164,7 @@ class Robot:
         hz = world.hazards
         for index in touching:
             if hz.rigid[index] and hz.height[index] > CLEARANCE_M:
-                return Contact("collision")
+                return Contact("collision", int(index))
         return self._row_contact(world)
 
     def _row_contact(self, world: RowWorld) -> Contact | None:
@@ -168,11 +182,15 @@ class Robot:
                 return Contact("hit_stalks")
         return None
 
+    def slip(self, lateral_m_s: float) -> None:
+        """A sudden sideways slide (a wet slope nothing in the sensors shows)."""
+        self.state.lateral_slip = lateral_m_s
+
     def place(self, x: float, y: float, yaw: float) -> None:
         """Put the robot down (a human carries it during a reset)."""
         s = self.state
         s.x, s.y, s.yaw = x, y, yaw
-        s.v = s.omega = s.bump = 0.0
+        s.v = s.omega = s.bump = s.sink = 0.0
         s.odometry = np.array([x, y, yaw])
 
 

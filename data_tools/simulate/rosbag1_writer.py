@@ -98,7 +98,7 @@ def write_log(folder: Path, name: str, meta: dict, steps: Iterable[Step],
             if step.autonomous:
                 run_lengths[step.run] = run_lengths.get(step.run, 0) + 1
             if step.failure:
-                run_causes[step.run] = step.failure
+                run_causes[step.run] = (step.failure, step.mechanism)
     except BaseException:
         writer.close()
         discard([tmp_bag])
@@ -132,9 +132,9 @@ def _write_step(writer, connections, messages: BagMessages, step: Step, rng) -> 
     return [r[0] for r in records]
 
 
-def _truth_csv(rows: list[tuple[int, Step]], run_causes: dict[int, str]) -> str:
+def _truth_csv(rows: list[tuple[int, Step]], run_causes: dict[int, tuple[str, str]]) -> str:
     lines = [TRUTH_HEADER]
     for stamp_ns, step in rows:
-        cause = run_causes.get(step.run, "") if step.autonomous else ""
-        lines.append(f"{stamp_ns},{step.truth.csv_fields(cause)}")
+        cause, mechanism = run_causes.get(step.run, ("", "")) if step.autonomous else ("", "")
+        lines.append(f"{stamp_ns},{step.truth.csv_fields(cause, mechanism)}")
     return "\n".join(lines) + "\n"

@@ -17,11 +17,11 @@ import numpy as np
 from . import lidar
 from .camera import Camera, CameraPose, Lighting, encode_jpeg
 from .controller import Controller
-from .occlusion import Occlusion, OcclusionEvents
+from .occlusion import Occlusion, OcclusionEvents, Situation
 from .presets import LOG_RATE_HZ
 from .robot import (BODY_FRONT_M, CAMERA_HEIGHT_M, LIDAR_HEIGHT_M, LIDAR_X_M, Contact, Robot,
                     RobotState)
-from .world import HAZARDS, LANE_HALF_WIDTH_M, ROW_SPACING_M, build_row, draw_field
+from .world import HAZARDS, LANE_HALF_WIDTH_M, ROW_SPACING_M, WEED_KINDS, build_row, draw_field
 
 SPLIT_CODES = {"train": 1, "test": 2}
 START_X_M = 0.5
@@ -33,6 +33,14 @@ RESET_CLEARANCE_M = (0.7, 1.2)  # the robot is put down clear of hazards behind 
 # that blocks most of its view: the median of the exact ranges over the centre 215 degrees is
 # below this (the paper's occlusion criterion, applied to the scene rather than the measurement).
 LIDAR_BLOCKED_M = 0.3
+# Foliage of a row line reaches this far into the lane at sensor height, further in a lodged
+# stretch on the lodged side; the body's edge meeting it is canopy contact (occlusion.py).
+FOLIAGE_REACH_M = 0.10
+LODGED_REACH_M = 0.08
+WEED_FOLIAGE_M = 0.15  # weed blades reach this far beyond a clump's stems
+LODGED_AFTER_STEPS = 6  # a failure this soon after a lodged pull is put down to it
+SLIP_RATE_PER_STEP = 0.0002  # sudden sideways slides, per autonomous step at hazard_scale 1
+SLIP_SPEED_M_S = (0.5, 0.8)
 # Things that count as "an obstacle ahead" in the ground truth (pebbles do not).
 OBSTACLE_KINDS = [i for i, k in enumerate(HAZARDS) if k.name != "pebble"]
 # Logs start on a summer afternoon; field (day) d of a split is day d after its split's first day.
@@ -68,7 +76,13 @@ class LogSpec:
 
 
 TRUTH_COLUMNS = ("camera_occluded", "lidar_occluded", "obstacle_distance_m", "failure_cause",
-                 "heading_rad", "distance_ratio")  # docs/raw_logs.md
+                 "heading_rad", "distance_ratio", "failure_mechanism", "camera_occlusion_cause",
+                 "lidar_occlusion_cause")  # docs/raw_logs.md
+# What set a run on its way to failure (docs/simulator.md); "slip" and "drift" show nothing
+# beforehand in the sensors.
+MECHANISMS = ("lodged_row", "blocked_lane", "unseen_obstacle", "weeds", "mud", "passing",
+              "slip", "drift")
+NO_PRECURSOR = ("slip", "drift")
 
 
 @dataclass(frozen=True)
@@ -78,13 +92,16 @@ class Truth:
     obstacle_distance_m: float  # along the row from the robot's front to the nearest obstacle
     heading_rad: float  # relative to the row
     distance_ratio: float  # distance to the left row over the row width; 0.5 = centred
+    camera_occlusion_cause: str = ""  # occlusion.py; empty when not occluded
+    lidar_occlusion_cause: str = ""  # occlusion.py, or "blocked" (vegetation in the way)
 
-    def csv_fields(self, failure_cause: str) -> str:
+    def csv_fields(self, failure_cause: str, failure_mechanism: str) -> str:
         """The sidecar columns of TRUTH_COLUMNS, comma separated."""
         distance = "inf" if not np.isfinite(self.obstacle_distance_m) \
             else f"{self.obstacle_distance_m:.3f}"
         return (f"{int(self.camera_occluded)},{int(self.lidar_occluded)},{distance},"
-                f"{failure_cause},{self.heading_rad:.4f},{self.distance_ratio:.4f}")
+                f"{failure_cause},{self.heading_rad:.4f},{self.distance_ratio:.4f},"
+                f"{failure_mechanism},{self.camera_occlusion_cause},{self.lidar_occlusion_cause}")
 
 
 @dataclass
@@ -94,6 +111,7 @@ class Step:
     autonomous: bool
     run: int  # index of the autonomous run this step belongs to (-1 while manual)
     failure: str | None  # the cause, on the failure frame that ends a run
+    mechanism: str | None  # what led to it (MECHANISMS), on the failure frame
     jpeg: bytes | None  # None for manual steps that were not rendered
     ranges: np.ndarray | None
     plan: np.ndarray | None  # (poses, 3) x, y, yaw in the robot frame; None while manual
@@ -122,6 +140,9 @@ class LogSimulation:
                            yaw=physics_rng.normal(0, 0.02))
         self.robot = Robot(start, physics_rng)
         self.physics_rng = physics_rng
+        self.run_start_x = START_X_M  # where the current run began (a lodged pull builds from it)
+        self.slip_steps_left = 0
+        self.pulled_steps_ago = LODGED_AFTER_STEPS + 1  # steps since the row fit was pulled
         self.controller = Controller(perception_rng)
         self.occlusions = OcclusionEvents(occlusion_rng)
         self.lighting = Lighting(self.world, light_rng)
@@ -134,20 +155,23 @@ class LogSimulation:
         trail: deque = deque(maxlen=STUCK_STEPS + 1)
         max_steps = int(self.spec.length_m * 20) + 500
         for index in range(max_steps):
-            occlusion = self.occlusions.step()
-            light = self.lighting.step()
             autonomous = manual_left == 0
+            occlusion = self.occlusions.step(self._situation() if autonomous else Situation())
+            light = self.lighting.step()
             sensed = autonomous or render_manual
             jpeg, ranges, blocked = self._sense(index, occlusion, light) if sensed \
                 else (None, None, False)
-            plan, failure = None, None
+            plan, failure, mechanism = None, None, None
             if autonomous:
-                command = self.controller.step(ranges, self.robot.state.odometry)
+                pull = self._row_pull()
+                self.pulled_steps_ago = 0 if abs(pull) > 0.03 else self.pulled_steps_ago + 1
+                command = self.controller.step(ranges, self.robot.state.odometry, pull)
                 plan = command.plan
                 trail.append((self.robot.state.x, self.robot.state.y))
                 failure = pending.cause if pending else self._stuck(trail, command.v)
+                mechanism = self._mechanism(failure, pending) if failure else None
             yield Step(index, step_stamp_ns(self.spec.start_ns, index), autonomous,
-                       run if autonomous else -1, failure, jpeg, ranges, plan,
+                       run if autonomous else -1, failure, mechanism, jpeg, ranges, plan,
                        self._truth(occlusion, blocked))
             frames += autonomous
             if frames >= self.spec.frame_budget:
@@ -159,6 +183,7 @@ class LogSimulation:
                 pending = None
                 trail.clear()
             elif autonomous:
+                self._maybe_slip()
                 pending = self.robot.advance(self.world, command.v, command.omega,
                                              1.0 / LOG_RATE_HZ)
                 if self.robot.state.x > self.world.length_m + END_BEYOND_ROW_M:
@@ -170,11 +195,65 @@ class LogSimulation:
                 if manual_left == 0:
                     self.controller.reset(self.robot.state.odometry)
 
+    def _situation(self) -> Situation:
+        """Canopy, weeds and mud around the sensors now (occlusion.py)."""
+        s, hz = self.robot.state, self.world.hazards
+        front_left, front_right = self.robot.footprint()[:2, 1]
+        zone = self.world.lodging_at(s.x)
+        reach = {side: FOLIAGE_REACH_M + (LODGED_REACH_M if zone is not None and zone[2] == side
+                                          else 0.0) for side in (1.0, -1.0)}
+        gap = min(LANE_HALF_WIDTH_M - reach[1.0] - front_left,
+                  LANE_HALF_WIDTH_M - reach[-1.0] + front_right)
+        near = np.flatnonzero(np.abs(hz.x - s.x) < 1.0)
+        weeds = [hz.height[i] for i in near if HAZARDS[hz.kind[i]].name in WEED_KINDS
+                 and np.hypot(hz.x[i] - s.x, hz.y[i] - s.y) < hz.radius[i] + WEED_FOLIAGE_M]
+        mud = [hz.drag[i] for i in self.robot.touching(self.world)
+               if HAZARDS[hz.kind[i]].name == "mud"]
+        return Situation(float(gap), max(weeds, default=0.0), max(mud, default=0.0))
+
+    def _row_pull(self) -> float:
+        """Lateral bias of the row fit in a lodged stretch, growing from where it (or the run)
+        began; it steers the robot away from the lodged row."""
+        x = self.robot.state.x
+        zone = self.world.lodging_at(x)
+        if zone is None:
+            return 0.0
+        start, _, side, pull, ramp = zone
+        grown = np.clip((x - max(start, self.run_start_x)) / ramp, 0.0, 1.0)
+        return float(-side * pull * grown)
+
+    def _maybe_slip(self) -> None:
+        """Now and then the robot slides sideways with nothing to see beforehand."""
+        self.slip_steps_left = max(self.slip_steps_left - 1, 0)
+        u, side, speed = self.physics_rng.random(3)
+        if u < SLIP_RATE_PER_STEP * self.spec.hazard_scale:
+            self.robot.slip((1.0 if side < 0.5 else -1.0) * (SLIP_SPEED_M_S[0] + speed * (
+                SLIP_SPEED_M_S[1] - SLIP_SPEED_M_S[0])))
+            self.slip_steps_left = 3
+
+    def _mechanism(self, cause: str, contact: Contact | None) -> str:
+        """What led to the failure (MECHANISMS)."""
+        hz, mode = self.world.hazards, self.controller.mode
+        if cause == "collision":
+            if HAZARDS[hz.kind[contact.hazard]].name == "low_rock":
+                return "unseen_obstacle"
+            return {"blocked": "blocked_lane", "passing": "passing"}.get(mode, "unseen_obstacle")
+        if cause == "stuck":
+            kinds = {HAZARDS[hz.kind[i]].name for i in self.robot.touching(self.world)}
+            if kinds & set(WEED_KINDS):
+                return "weeds"
+            return "mud" if "mud" in kinds else ("blocked_lane" if mode == "blocked" else "drift")
+        if self.slip_steps_left > 0:
+            return "slip"
+        if self.pulled_steps_ago <= LODGED_AFTER_STEPS:
+            return "lodged_row"
+        return "passing" if mode == "passing" else "drift"
+
     def _sense(self, index: int, occlusion: Occlusion, light) -> tuple[bytes, np.ndarray, bool]:
         """JPEG, scan, and whether vegetation or an obstacle blocks the LiDAR's view."""
         rng = np.random.default_rng([*self.sensor_key, index])
         s = self.robot.state
-        pitch = s.pitch + s.bump
+        pitch = s.pitch + s.bump + s.sink
         scan_pose = lidar.ScanPose(s.x + LIDAR_X_M * np.cos(s.yaw), s.y + LIDAR_X_M * np.sin(s.yaw),
                                    LIDAR_HEIGHT_M, s.yaw, pitch, s.roll)
         exact = lidar.cast(self.world.lidar_circles, scan_pose)
@@ -200,15 +279,18 @@ class LogSimulation:
         hz = self.world.hazards
         in_lane = np.abs(hz.y) < LANE_HALF_WIDTH_M + 0.1
         behind, ahead = RESET_CLEARANCE_M
-        for _ in range(len(hz) + 1):
+        for _ in range(len(hz) + len(self.world.lodging) + 1):
             blocking = in_lane & (hz.x + hz.radius > x - behind) & (hz.x - hz.radius < x + ahead)
             blocking &= np.array([HAZARDS[k].name != "pebble" for k in hz.kind], dtype=bool)
-            if not blocking.any():
+            zone = self.world.lodging_at(x)
+            if not blocking.any() and zone is None:
                 break
-            x = float(np.max(hz.x[blocking] + hz.radius[blocking])) + behind
+            x = float(np.max(hz.x[blocking] + hz.radius[blocking])) + behind if blocking.any() \
+                else float(zone[1]) + 0.1
         if x > self.world.length_m:
             return False
         self.robot.place(x, self.physics_rng.normal(0, 0.02), self.physics_rng.normal(0, 0.02))
+        self.run_start_x = x
         return True
 
     def _truth(self, occlusion: Occlusion, lidar_blocked: bool) -> Truth:
@@ -218,9 +300,13 @@ class LogSimulation:
         ahead = [i for i in self.world.hazards_ahead(front) if hz.kind[i] in OBSTACLE_KINDS]
         distance = max(float(hz.x[ahead[0]] - hz.radius[ahead[0]] - front), 0.0) if ahead \
             else float("inf")
+        lidar_cause = occlusion.lidar.cause if occlusion.lidar is not None \
+            else ("blocked" if lidar_blocked else "")
         return Truth(
             camera_occluded=occlusion.lens is not None,
             lidar_occluded=occlusion.lidar is not None or lidar_blocked,
+            camera_occlusion_cause=occlusion.lens.cause if occlusion.lens is not None else "",
+            lidar_occlusion_cause=lidar_cause,
             obstacle_distance_m=distance,
             heading_rad=float(s.yaw),
             distance_ratio=float((LANE_HALF_WIDTH_M - s.y) / ROW_SPACING_M),

@@ -38,14 +38,29 @@ class HazardKind:
 
 # Heights are relative to the robot (robot.py): ground clearance 0.08 m, LiDAR plane at 0.16 m.
 HAZARDS = (
-    HazardKind("rock", 1.3, (0.07, 0.19), (0.17, 0.32), True, (0.0, 0.0), 0.28),
-    HazardKind("low_rock", 1.0, (0.06, 0.14), (0.09, 0.145), True, (0.0, 0.0), 0.25),
+    HazardKind("rock", 1.3, (0.07, 0.19), (0.20, 0.32), True, (0.0, 0.0), 0.28),
+    HazardKind("low_rock", 0.25, (0.06, 0.14), (0.09, 0.145), True, (0.0, 0.0), 0.25),
     HazardKind("debris", 0.5, (0.08, 0.17), (0.18, 0.40), True, (0.0, 0.0), 0.26),
     HazardKind("pebble", 4.0, (0.03, 0.07), (0.02, 0.06), False, (0.0, 0.05), 0.30),
     HazardKind("fallen_stalk", 3.0, (0.30, 0.55), (0.03, 0.05), False, (0.05, 0.15), 0.10),
-    HazardKind("weeds", 3.0, (0.10, 0.24), (0.15, 0.55), False, (0.15, 0.95), 0.30),
+    # Sparse clumps slow the robot down; dense patches fill the lane and get it stuck.
+    HazardKind("weeds", 3.0, (0.10, 0.24), (0.15, 0.55), False, (0.15, 0.5), 0.30),
+    HazardKind("dense_weeds", 0.9, (0.28, 0.45), (0.35, 0.70), False, (0.85, 0.97), 0.08),
     HazardKind("mud", 2.2, (0.30, 0.90), (0.0, 0.0), False, (0.20, 1.00), 0.15),
 )
+WEED_STEMS = {"weeds": 1, "dense_weeds": 3}  # stems and blades per clump, relative
+WEED_KINDS = tuple(WEED_STEMS)
+# Lodged stretches: after wind, the plants of one row lean far into the lane. The controller's
+# row fit follows the leaning stalks and reads that row line closer than it is, so the robot is
+# steered away from it, towards the other row; a strong pull takes it into the stalks.
+LODGING_PER_100M = 2.2  # at hazard_scale 1
+LODGING_LENGTH_M = (3.0, 8.0)
+LODGING_LEAN_RAD = (0.45, 0.8)  # 25-45 degrees into the lane
+# How far the row fit is pulled at full strength: mostly a little (the robot passes close to
+# the other row), often too far (it drives into it).
+LODGING_PULL_M = {"weak": (0.0, 0.06), "strong": (0.34, 0.5)}
+LODGING_STRONG_FRACTION = 0.55
+LODGING_RAMP_M = (1.2, 2.5)  # distance over which the pull builds up
 HAZARD_INDEX = {kind.name: index for index, kind in enumerate(HAZARDS)}
 
 
@@ -159,6 +174,7 @@ class RowWorld:
     hazards: Hazards
     lidar_circles: Circles
     shade_zones: np.ndarray  # (Z, 3): x_start, x_end, brightness factor
+    lodging: np.ndarray  # (L, 5): x_start, x_end, side (+1 left row, -1 right), pull_m, ramp_m
 
     def shade_at(self, x: np.ndarray) -> np.ndarray:
         """Brightness factor of the light at positions x along the row (1 = full light)."""
@@ -168,6 +184,11 @@ class RowWorld:
             ramp = np.clip(np.minimum(x - start, end - x) / 0.4 + 0.5, 0.0, 1.0)
             factor = np.minimum(factor, 1.0 - (1.0 - dim) * ramp)
         return factor
+
+    def lodging_at(self, x: float) -> np.ndarray | None:
+        """The lodged stretch (a row of ``lodging``) that x lies in, if any."""
+        inside = (self.lodging[:, 0] <= x) & (x < self.lodging[:, 1])
+        return self.lodging[np.argmax(inside)] if inside.any() else None
 
     def hazards_ahead(self, x: float, lateral_m: float = LANE_HALF_WIDTH_M) -> np.ndarray:
         """Indices of hazards in the lane not yet passed at x (far edge ahead), nearest first."""
@@ -181,11 +202,34 @@ def build_row(field: FieldParams, length_m: float, hazard_scale: float,
               rng: np.random.Generator) -> RowWorld:
     """Generate one row pass of a field."""
     stalks = _make_stalks(field, length_m, rng)
+    lodging = _make_lodging(length_m, hazard_scale, rng)
+    _lodge_stalks(stalks, lodging, rng)
     leaves = _make_leaves(field, stalks, rng)
     hazards = _make_hazards(length_m, hazard_scale, rng)
     shade_zones = _make_shade_zones(field, length_m, rng)
     circles = _lidar_circles(stalks, leaves, hazards, rng)
-    return RowWorld(field, length_m, stalks, leaves, hazards, circles, shade_zones)
+    return RowWorld(field, length_m, stalks, leaves, hazards, circles, shade_zones, lodging)
+
+
+def _make_lodging(length_m: float, hazard_scale: float, rng) -> np.ndarray:
+    count = rng.poisson(LODGING_PER_100M * hazard_scale * length_m / 100.0)
+    start = np.sort(rng.uniform(4.0, max(4.5, length_m - 3.0), count))
+    end = start + rng.uniform(*LODGING_LENGTH_M, count)
+    side = np.where(rng.random(count) < 0.5, 1.0, -1.0)
+    strong = rng.random(count) < LODGING_STRONG_FRACTION
+    pull = np.where(strong, rng.uniform(*LODGING_PULL_M["strong"], count),
+                    rng.uniform(*LODGING_PULL_M["weak"], count))
+    ramp = rng.uniform(*LODGING_RAMP_M, count)
+    return np.stack([start, end, side, pull, ramp], axis=1) if count else np.zeros((0, 5))
+
+
+def _lodge_stalks(stalks: Stalks, lodging: np.ndarray, rng) -> None:
+    """Stalks of a lodged stretch's row lean far into the lane (visible to camera and LiDAR)."""
+    for start, end, side, _, _ in lodging:
+        row = NEAR_ROWS[1] if side > 0 else NEAR_ROWS[0]
+        hit = (stalks.row == row) & (stalks.x >= start) & (stalks.x < end)
+        stalks.lean[hit, 1] = -side * np.tan(rng.uniform(*LODGING_LEAN_RAD, hit.sum()))
+        stalks.lean[hit, 0] = rng.normal(0.0, 0.2, hit.sum())
 
 
 def _make_stalks(field: FieldParams, length_m: float, rng) -> Stalks:
@@ -305,6 +349,7 @@ HAZARD_COLOURS = {
     "debris": [(40, 40, 200), (200, 120, 40), (230, 230, 230), (40, 160, 220), (60, 60, 60)],
     "fallen_stalk": [(90, 150, 170), (70, 120, 140)],
     "weeds": [(40, 140, 60), (50, 120, 90), (35, 150, 110)],
+    "dense_weeds": [(35, 125, 55), (45, 110, 80), (30, 135, 95)],
     "mud": [(52, 72, 92), (45, 65, 80)],
 }
 
@@ -370,9 +415,9 @@ def _hazard_circles(hazards: Hazards, rng):
         x, y, r, h = hazards.x[i], hazards.y[i], hazards.radius[i], hazards.height[i]
         if name == "mud":
             continue
-        if name == "weeds":
+        if name in WEED_KINDS:
             # A clump is porous: stems and leaves scattered inside its radius.
-            count = int(12 + 60 * r)
+            count = int((12 + 60 * r) * WEED_STEMS[name])
             ang, dist = rng.uniform(0, 2 * np.pi, count), r * np.sqrt(rng.uniform(0, 1, count))
             parts.append((x + dist * np.cos(ang), y + dist * np.sin(ang),
                           rng.uniform(0.006, 0.02, count), np.zeros(count),

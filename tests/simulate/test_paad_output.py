@@ -4,7 +4,8 @@ import csv
 
 import numpy as np
 
-from data_tools.simulate.session import TRUTH_COLUMNS
+from data_tools.simulate.occlusion import OCCLUSION_CAUSES
+from data_tools.simulate.session import MECHANISMS, TRUTH_COLUMNS
 
 
 def read_rows(folder, split):
@@ -65,3 +66,6 @@ def test_truth_sidecar_is_keyed_by_image_name(tiny_paad):
     for t, r in zip(truth, rows):
         if parse(r["label"]).max() > 0:
             assert t["failure_cause"] in ("collision", "hit_stalks", "left_row", "stuck")
+            assert t["failure_mechanism"] in MECHANISMS
+        if t["camera_occluded"] == "1":
+            assert t["camera_occlusion_cause"] in OCCLUSION_CAUSES

@@ -10,7 +10,8 @@ from rosbags.highlevel import AnyReader
 from data_tools.ros_types import DEFAULT_TOPICS, TOPIC_MSGTYPES, terrasentia_typestore
 
 TRUTH_HEADER = ["stamp_ns", "camera_occluded", "lidar_occluded", "obstacle_distance_m",
-                "failure_cause", "heading_rad", "distance_ratio"]
+                "failure_cause", "heading_rad", "distance_ratio", "failure_mechanism",
+                "camera_occlusion_cause", "lidar_occlusion_cause"]
 
 
 def read_bag(path: Path):

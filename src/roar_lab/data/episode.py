@@ -76,9 +76,14 @@ TRUTH_SCHEMA = {
         "failure_cause": {"type": "string"},
         "heading_rad": {"type": "number"},
         "distance_ratio": {"type": "number"},
+        "failure_mechanism": {"type": "string"},
+        "camera_occlusion_cause": {"type": "string"},
+        "lidar_occlusion_cause": {"type": "string"},
     },
 }
 TRUTH_FIELDS = tuple(TRUTH_SCHEMA["properties"])
+TRUTH_TEXT_FIELDS = tuple(name for name, spec in TRUTH_SCHEMA["properties"].items()
+                          if spec["type"] == "string")
 
 
 class EpisodeFormatError(ValueError):
@@ -298,7 +303,7 @@ def _truth_to_json(truth: dict[str, Any]) -> dict[str, Any]:
     for key, value in truth.items():
         if key in ("camera_occluded", "lidar_occluded"):
             out[key] = bool(value)
-        elif key == "failure_cause":
+        elif key in TRUTH_TEXT_FIELDS:
             out[key] = str(value)
         else:
             out[key] = _json_number(float(value))

@@ -32,6 +32,9 @@ LIDAR_FAR_M = 10.0  # no return counts as this far
 LEAF_RANGE_M = 0.3  # paper: LiDAR occlusion threshold; closer returns are leaves on the sensor
 SECTOR_EDGES_DEG = np.linspace(-67.5, 67.5, 10)  # nine 15-degree sectors ahead
 IMAGE_GRID = (4, 4)  # rows x columns of the image's block means
+# A quantity the frame does not show (a row line hidden by a leaf): a number, not NaN, so that
+# its change over the last frames still tells the trees what it was before.
+MISSING = 0.0
 
 
 @dataclass
@@ -58,16 +61,16 @@ def lidar_features(ranges_m: np.ndarray, start_angle_rad: float, end_angle_rad: 
     for low, high in zip(SECTOR_EDGES_DEG[:-1], SECTOR_EDGES_DEG[1:]):
         sector = far & (degrees >= low) & (degrees < high)
         out.append(float(ranges[sector].min()) if sector.any() else LIDAR_FAR_M)
-    x, y = ranges[far] * np.cos(angles[far]), ranges[far] * np.sin(angles[far])
-    corridor = (np.abs(y) < 0.2) & (x > 0.05) & (x < 4.0)
+    x, y = clipped * np.cos(angles), clipped * np.sin(angles)
+    corridor = valid & (np.abs(y) < 0.2) & (x > 0.05) & (x < 4.0)
     ahead = float(x[corridor].min()) if corridor.any() else 5.0
     front = corridor & (x < ahead + 0.3)
     out += [ahead, float(np.sum(corridor & (x < 2.5))),
             float(np.ptp(y[front])) if front.any() else 0.0]
     for side in (1.0, -1.0):
         for low, high in ((0.3, 1.5), (1.5, 3.0)):
-            band = (x > low) & (x < high) & (side * y > 0.1) & (side * y < 0.8)
-            out.append(float(np.median(side * y[band])) if band.sum() >= 5 else np.nan)
+            band = far & (x > low) & (x < high) & (side * y > 0.1) & (side * y < 0.8)
+            out.append(float(np.median(side * y[band])) if band.sum() >= 5 else MISSING)
     return out
 
 
@@ -75,7 +78,7 @@ def path_features(path_xy: np.ndarray) -> list:
     """Reach, lateral offsets along the plan and its largest lateral excursion."""
     path = np.asarray(path_xy, dtype=np.float64).reshape(-1, 2)[:9]
     if len(path) == 0 or not np.isfinite(path).all():
-        return [np.nan] * 6
+        return [MISSING] * 6
     picks = [path[min(i, len(path) - 1), 1] for i in (2, 5, 8)]
     return [float(np.abs(path[-1, 0])), *picks, float(np.abs(path[:, 1]).max()),
             float(path[-1, 1] - path[0, 1])]

@@ -1,0 +1,70 @@
+"""The reference learner's pieces: features, history, thresholds and false alarms."""
+
+import cv2
+import numpy as np
+import pytest
+
+from roar_lab.eval.reference import (FEATURE_NAMES, MISSING, false_alarm_rate, image_features,
+                                     lidar_features, path_features, threshold_at_recall,
+                                     with_history)
+
+START, END = -0.75 * np.pi, 0.75 * np.pi
+
+
+def test_feature_names_match_the_features():
+    scan = np.full(1081, 3.0, np.float32)
+    image = cv2.imencode(".jpg", np.full((240, 320, 3), 100, np.uint8))[1].tobytes()
+    row = lidar_features(scan, START, END) + path_features(np.zeros((9, 2))) + \
+        image_features(image)
+    assert len(row) == len(FEATURE_NAMES) and np.isfinite(row).all()
+
+
+def test_a_leaf_on_the_lidar_hides_the_rows_but_leaves_numbers():
+    scan = np.full(1081, 0.08, np.float32)
+    row = dict(zip(FEATURE_NAMES, lidar_features(scan, START, END)))
+    assert row["lidar_near_fraction"] == 1.0
+    assert row["row_left_near"] == MISSING and row["row_right_far"] == MISSING
+
+
+def test_row_lines_are_found_on_both_sides():
+    angles = np.linspace(START, END, 1081)
+    with np.errstate(divide="ignore"):
+        scan = np.abs(0.38 / np.sin(angles))  # two walls 0.38 m to the left and right
+    scan[np.abs(np.sin(angles)) < 0.1] = np.inf
+    row = dict(zip(FEATURE_NAMES, lidar_features(scan, START, END)))
+    assert row["row_left_near"] == pytest.approx(0.38, abs=0.01)
+    assert row["row_right_near"] == pytest.approx(0.38, abs=0.01)
+
+
+def test_an_undecodable_image_is_an_error():
+    with pytest.raises(ValueError, match="undecodable"):
+        image_features(b"not a jpeg")
+
+
+def test_history_appends_changes_and_has_none_before_the_start():
+    features = np.arange(8, dtype=float).reshape(4, 2) ** 2
+    out = with_history(features)
+    assert out.shape == (4, 6)
+    assert np.isnan(out[0, 2:]).all() and np.isnan(out[:3, 4:]).all()
+    np.testing.assert_allclose(out[1:, 2:4], features[1:] - features[:-1])
+    np.testing.assert_allclose(out[3, 4:], features[3] - features[0])
+
+
+def test_threshold_gives_the_recall_asked_for():
+    labels = np.array([[1, 0], [1, 1], [0, 1], [0, 0], [1, 0]])
+    scores = np.array([[0.9, 0.1], [0.8, 0.7], [0.2, 0.6], [0.5, 0.4], [0.3, 0.05]])
+    threshold = threshold_at_recall(labels, scores, 0.6)
+    recall = (scores[labels == 1] >= threshold).mean()
+    assert recall >= 0.6 and threshold == 0.7
+    with pytest.raises(ValueError):
+        threshold_at_recall(np.zeros((2, 2)), scores[:2], 0.6)
+
+
+def test_false_alarms_count_harmless_total_occlusion_frames_only():
+    labels = np.array([[0, 0], [0, 0], [0, 1], [1, 1], [0, 0]])
+    scores = np.array([[0.9, 0.9], [0.1, 0.2], [0.8, 0.8], [0.9, 0.9], [0.95, 0.1]])
+    total = np.array([True, True, True, False, False])
+    rate, frames = false_alarm_rate(labels, scores, total, recall=0.6)
+    assert frames == 2 and rate == 0.5  # frames 0 and 1 are harmless; only frame 0 alarms
+    rate, frames = false_alarm_rate(labels, scores, np.zeros(5, bool))
+    assert frames == 0 and np.isnan(rate)

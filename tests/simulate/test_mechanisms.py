@@ -1,0 +1,138 @@
+"""Failure mechanisms with precursors, and occlusions caused by the situation or harmless."""
+
+import numpy as np
+import pytest
+
+from data_tools.simulate import world as world_module
+from data_tools.simulate.occlusion import OcclusionEvents, Situation
+from data_tools.simulate.robot import BODY_HALF_WIDTH_M
+from data_tools.simulate.session import MECHANISMS, LogSimulation, LogSpec
+from data_tools.simulate.world import HAZARD_INDEX, HAZARDS, Hazards
+
+
+def hazards(*items):
+    """Hazards from (kind, x, y, radius, height, drag) tuples."""
+    columns = {name: [] for name in ("kind", "x", "y", "radius", "width", "angle", "height",
+                                     "drag", "rigid", "seed")}
+    for kind, x, y, radius, height, drag in items:
+        index = HAZARD_INDEX[kind]
+        for name, value in dict(kind=index, x=x, y=y, radius=radius, width=radius, angle=0.0,
+                                height=height, drag=drag, rigid=HAZARDS[index].rigid,
+                                seed=index).items():
+            columns[name].append(value)
+    arrays = {name: np.array(values) for name, values in columns.items()}
+    return Hazards(colour=np.full((len(items), 3), 90, np.uint8), **arrays)
+
+
+def simulation(items=(), lodging=None, seed=0, length_m=30.0):
+    """A row with no random hazards, lodging or slips (hazard_scale 0), then the given ones."""
+    sim = LogSimulation(LogSpec("train", 0, 0, seed, 0.0, length_m, 10**6))
+    world, rng = sim.world, np.random.default_rng(seed)
+    if lodging is not None:
+        world.lodging = np.array([lodging], dtype=float)
+        world_module._lodge_stalks(world.stalks, world.lodging, rng)
+    if items:
+        world.hazards = hazards(*items)
+    world.lidar_circles = world_module._lidar_circles(world.stalks, world.leaves, world.hazards,
+                                                       rng)
+    return sim
+
+
+def first_run(sim):
+    """The autonomous steps of the first run (up to and including its failure frame)."""
+    run = []
+    for step in sim.steps(render_manual=False):
+        if not step.autonomous:
+            break
+        run.append(step)
+        if step.failure:
+            break
+    return run
+
+
+def lateral_m(step):
+    return (0.5 - step.truth.distance_ratio) * world_module.ROW_SPACING_M
+
+
+def test_a_lodged_row_drifts_the_robot_into_the_other_row_with_canopy_contact():
+    run = first_run(simulation(lodging=(3.0, 25.0, 1.0, 0.45, 1.5)))
+    last = run[-1]
+    assert last.failure in ("hit_stalks", "left_row") and last.mechanism == "lodged_row"
+    # The precursor: a drift away from the lodged (left) row over several frames, heading and
+    # planning across the right row line ...
+    lateral = np.array([lateral_m(step) for step in run[-8:]])
+    assert np.all(np.diff(lateral[:-1]) < 0.01) and lateral[0] - lateral[-1] > 0.1
+    for step in run[-5:]:
+        heading, (x, y) = step.truth.heading_rad, step.plan[-1, :2]
+        plan_end = lateral_m(step) + x * np.sin(heading) + y * np.cos(heading)
+        assert heading < -0.05 and plan_end < -(world_module.LANE_HALF_WIDTH_M
+                                                 - BODY_HALF_WIDTH_M)  # the body meets the row
+    # ... and leaves of the canopy it pushes into on the sensors just before the failure.
+    causes = {step.truth.camera_occlusion_cause for step in run[-5:]} | \
+        {step.truth.lidar_occlusion_cause for step in run[-5:]}
+    assert "canopy_contact" in causes
+    assert not any("canopy_contact" in (s.truth.camera_occlusion_cause,
+                                        s.truth.lidar_occlusion_cause) for s in run[:10])
+
+
+def test_a_weak_pull_passes_close_to_the_row_without_failing():
+    run = first_run(simulation(lodging=(3.0, 12.0, 1.0, 0.04, 1.5), length_m=16.0))
+    assert not any(step.failure for step in run)
+    assert min(lateral_m(step) for step in run) < -0.04
+
+
+def test_harmless_total_occlusions_happen_in_clear_driving():
+    run = first_run(simulation(seed=3, length_m=40.0))
+    assert not any(step.failure for step in run)
+    total = [s for s in run if s.truth.camera_occluded and s.truth.lidar_occluded]
+    assert total, "no total occlusion in 40 m of clear driving"
+    assert {s.truth.camera_occlusion_cause for s in total} == {"hanging_leaf"}
+    assert all(abs(lateral_m(s)) < 0.08 for s in total)
+
+
+def test_dense_weeds_are_seen_coming_then_cover_the_sensors_and_hold_the_robot():
+    run = first_run(simulation([("dense_weeds", 5.0, 0.0, 0.38, 0.55, 0.95)]))
+    last = run[-1]
+    assert last.failure == "stuck" and last.mechanism == "weeds"
+    distance = np.array([s.truth.obstacle_distance_m for s in run])
+    approach = np.flatnonzero(distance < 2.5)
+    assert approach.size >= 5 and distance[approach[0]] > distance[approach[4]]
+    assert any(s.truth.camera_occlusion_cause == "weeds" for s in run[-5:])
+
+
+def test_deep_mud_tilts_the_scan_onto_the_ground_before_the_robot_is_stuck():
+    run = first_run(simulation([("mud", 3.0, 0.0, 1.2, 0.0, 0.97)]))
+    assert run[-1].failure == "stuck" and run[-1].mechanism == "mud"
+    from data_tools.simulate.lidar import BEAM_ANGLES
+
+    ahead = np.abs(BEAM_ANGLES) < np.radians(10)
+    centre = [float(np.median(np.where(np.isfinite(s.ranges[ahead]), s.ranges[ahead], 10.0)))
+              for s in run]
+    assert centre[0] > 5.0 and min(centre[-4:]) < 2.5  # the ground ahead, seen as the nose dips
+
+
+def test_a_blocked_lane_is_crept_into_with_a_short_straight_plan():
+    run = first_run(simulation([("rock", 6.0, 0.0, 0.3, 0.25, 0.0)]))
+    assert run[-1].failure == "collision" and run[-1].mechanism == "blocked_lane"
+    reach = [float(s.plan[-1, 0]) for s in run]
+    assert reach[0] > 3.0 and all(r < 2.0 for r in reach[-5:])
+
+
+@pytest.mark.parametrize("gap_m, expect_contact", [(-0.1, True), (0.2, False)])
+def test_canopy_contact_depends_on_how_far_the_body_pushes_into_the_canopy(gap_m, expect_contact):
+    events = OcclusionEvents(np.random.default_rng(0))
+    causes = set()
+    for _ in range(50):
+        occlusion = events.step(Situation(canopy_gap_m=gap_m))
+        causes |= {cover.cause for cover in (occlusion.lens, occlusion.lidar) if cover}
+    assert ("canopy_contact" in causes) == expect_contact
+
+
+def test_every_failure_names_a_known_mechanism(tiny_bags):
+    import csv
+
+    mechanisms = set()
+    for path in tiny_bags.rglob("*.truth.csv"):
+        with open(path, newline="") as handle:
+            mechanisms |= {row["failure_mechanism"] for row in csv.DictReader(handle)}
+    assert mechanisms - {""} and mechanisms - {""} <= set(MECHANISMS)
