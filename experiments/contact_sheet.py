@@ -3,13 +3,17 @@
     python experiments/contact_sheet.py [--out outputs/contact_sheet.png]
 
 Columns: clear row, obstacle ahead, camera occluded, LiDAR occluded, total occlusion, failure
-frame. Top: the camera image with the planned path projected as the PAAD figures draw it; bottom:
-the scan seen from above (robot at the origin, looking up), as in the PAAD dataset plots.
+frame, then the two total occlusions that look alike in one frame, each beside the frame two
+steps before it: drifting into the row (leaves of the canopy on both sensors, a failure follows)
+and a harmless canopy leaf in a clear row. Top: the camera image with the planned path projected
+as the PAAD figures draw it; bottom: the scan seen from above (robot at the origin, looking up),
+as in the PAAD dataset plots.
 """
 
 from __future__ import annotations
 
 import argparse
+from collections import deque
 from pathlib import Path
 
 import cv2
@@ -30,7 +34,18 @@ PANELS = {
     "LiDAR occluded": lambda s: s.truth.lidar_occluded and not s.truth.camera_occluded,
     "total occlusion": lambda s: s.truth.camera_occluded and s.truth.lidar_occluded,
     "failure frame": lambda s: bool(s.failure),
+    "drifting into the row, leaves on both sensors": lambda s: _total(s, "canopy_contact")
+    and abs(s.truth.distance_ratio - 0.5) > 0.15,
+    "harmless canopy leaf in a clear row": lambda s: _total(s, "hanging_leaf")
+    and abs(s.truth.distance_ratio - 0.5) < 0.05 and s.truth.obstacle_distance_m > 4,
 }
+WITH_PAST = ("drifting into the row, leaves on both sensors", "harmless canopy leaf in a clear row")
+PAST_STEPS = 2
+
+
+def _total(step, cause: str) -> bool:
+    t = step.truth
+    return t.camera_occlusion_cause == cause and t.lidar_occlusion_cause == cause
 
 
 def _occluded(step) -> bool:
@@ -43,22 +58,38 @@ def rigid_ahead(sim: LogSimulation) -> bool:
     return bool(len(ahead)) and bool(sim.world.hazards.rigid[ahead[0]])
 
 
-def find_examples(seed: int, max_logs: int = 12) -> dict:
-    """First autonomous step of each kind, searching simulated rows of the demo's size."""
+def find_examples(seed: int, max_logs: int = 24) -> dict:
+    """First autonomous step of each kind (and, for WITH_PAST, the step PAST_STEPS before it in
+    the same run), searching simulated rows of the demo's size."""
     found: dict = {}
     for row in range(max_logs):
         sim = LogSimulation(LogSpec("train", row // 3, row % 3, seed, 1.5, 60.0, 10**6))
+        recent: deque = deque(maxlen=PAST_STEPS + 1)
         for step in sim.steps(render_manual=False):
             if not step.autonomous:
+                recent.clear()
                 continue
+            recent.append(step)
             for name, wanted in PANELS.items():
                 if name in found or not wanted(step):
                     continue
-                if name != "obstacle ahead" or rigid_ahead(sim):
+                if name in WITH_PAST and len(recent) == PAST_STEPS + 1:
                     found[name] = step
-            if len(found) == len(PANELS):
+                    found[f"{name} ({PAST_STEPS} frames before)"] = recent[0]
+                elif name not in WITH_PAST and (name != "obstacle ahead" or rigid_ahead(sim)):
+                    found[name] = step
+            if all(name in found for name in PANELS):
                 return found
     return found
+
+
+def panel_order(examples: dict) -> list[str]:
+    names = []
+    for name in PANELS:
+        if name in WITH_PAST:
+            names.append(f"{name} ({PAST_STEPS} frames before)")
+        names.append(name)
+    return [name for name in names if name in examples]
 
 
 def draw_path(image: np.ndarray, plan: np.ndarray) -> np.ndarray:
@@ -87,7 +118,7 @@ def plot_scan(ax, ranges: np.ndarray) -> None:
 
 
 def contact_sheet(examples: dict, out: Path) -> None:
-    names = [n for n in PANELS if n in examples]
+    names = panel_order(examples)
     fig, axes = plt.subplots(2, len(names), figsize=(3.2 * len(names), 6.2),
                              gridspec_kw={"height_ratios": [1, 1.05]}, squeeze=False)
     for column, name in enumerate(names):
@@ -101,7 +132,8 @@ def contact_sheet(examples: dict, out: Path) -> None:
             else "no obstacle ahead"
         if step.failure:
             note = f"failure: {step.failure}"
-        axes[0, column].set_title(f"{name}\n{note}", fontsize=9)
+        title = name.replace(", ", ",\n").replace(" (", "\n(")
+        axes[0, column].set_title(f"{title}\n{note}", fontsize=8)
         plot_scan(axes[1, column], step.ranges)
     fig.tight_layout()
     out.parent.mkdir(parents=True, exist_ok=True)

@@ -20,21 +20,21 @@ from .lidar import BEAM_ANGLES, RANGE_MIN_M
 from .robot import CAMERA_HEIGHT_M, LIDAR_HEIGHT_M
 
 OCCLUSION_CAUSES = ("hanging_leaf", "canopy_contact", "weeds", "mud")  # module docstring
-START_RATE = {"camera": 0.012, "lidar": 0.012, "both": 0.018}  # hanging leaves, per frame
+START_RATE = {"camera": 0.012, "lidar": 0.012, "both": 0.022}  # hanging leaves, per frame
 SHORT_DURATIONS = (1, 2, 3)
-SHORT_WEIGHTS = (0.5, 0.3, 0.2)
-LONG_FRACTION = 0.1  # events lasting 4-12 frames
-LONG_DURATIONS = (4, 12)
+SHORT_WEIGHTS = (0.6, 0.3, 0.1)
+LONG_FRACTION = 0.03  # events lasting 4-8 frames
+LONG_DURATIONS = (4, 8)
 MUD_FRACTION = 0.35  # random lens covers that are mud rather than a leaf
 PARTIAL_LIDAR_FRACTION = 0.06  # leaves that cover only part of the scan's centre
 # Canopy contact: the chance per frame rises from 0 where the body's edge is CONTACT_START_M
 # from the foliage of the nearer row to CONTACT_MAX_P once it is CONTACT_FULL_M deeper in.
 CONTACT_START_M = 0.0
 CONTACT_FULL_M = 0.08
-CONTACT_MAX_P = 0.9
-CONTACT_SENSORS = {"both": 0.6, "lidar": 0.2, "camera": 0.2}  # what a contact covers
+CONTACT_MAX_P = 0.6
+CONTACT_SENSORS = {"both": 0.5, "lidar": 0.25, "camera": 0.25}  # what a contact covers
 CONTACT_DURATIONS = (1, 2)
-WEEDS_P = 0.85  # per frame, for each sensor the weeds around it overtop
+WEEDS_P = 0.6  # per frame, for each sensor the weeds around it overtop
 MUD_SPLASH_P = 0.3  # per frame, times the mud's drag
 MUD_DURATIONS = (2, 6)
 
@@ -191,11 +191,14 @@ class OcclusionEvents:
         else:
             colour = np.array([40, 120, 60]) * rng.uniform(0.5, 1.4)
             drift = tuple(rng.normal(0, 6, 2))
+        # A leaf pressed on the lens hides nearly all of the view; mud leaves patches.
+        centre = (rng.uniform(80, 240), rng.uniform(60, 180)) if mud \
+            else (rng.uniform(110, 210), rng.uniform(85, 155))
         self.lens = LensCover(
             mud=mud,
             cause=cause,
-            centre=(rng.uniform(80, 240), rng.uniform(60, 180)),
-            radius=rng.uniform(170, 300),
+            centre=centre,
+            radius=rng.uniform(170, 300) if mud else rng.uniform(240, 340),
             lobes=lobes,
             colour=colour.astype(np.float32),
             opacity=rng.uniform(0.85, 1.0) if mud else rng.uniform(0.7, 0.95),
@@ -218,6 +221,6 @@ class OcclusionEvents:
             centre=rng.normal(0.0, np.radians(12)),
             half_span=coverage * centre_span,
             distance=rng.uniform(0.03, 0.16),
-            holes=rng.uniform(0.02, 0.12),
+            holes=rng.uniform(0.01, 0.05),
         )
         self.lidar_left = duration

@@ -30,6 +30,8 @@ SLIP_DECAY_S = 1.5
 SINK_PITCH_RAD = np.radians(7.0)
 SINK_FROM_DRAG = 0.4
 SINK_TIME_S = 0.8
+SOFT_GROUND = ("mud", "weeds", "dense_weeds")
+SOFT_GROUND_RAMP_M = 0.5
 
 
 @dataclass
@@ -84,7 +86,8 @@ class Robot:
         s.lateral_slip += -s.lateral_slip * h / SLIP_DECAY_S \
             + LATERAL_SLIP_NOISE * np.sqrt(h) * rng.normal()
         # Mud makes the wheels slip, weeds and small things hold the robot back.
-        drag = float(1.0 - np.prod(1.0 - world.hazards.drag[touching])) if touching.size else 0.0
+        drags = self.drags(world, touching)
+        drag = float(1.0 - np.prod(1.0 - drags)) if touching.size else 0.0
         v = s.v * (1.0 - drag)
         omega = s.omega * (1.0 - 0.5 * drag) + s.yaw_drift
         cx, cy = self._centre()
@@ -98,9 +101,21 @@ class Robot:
         oyaw += (s.omega + 0.3 * s.yaw_drift) * h
         s.odometry = np.array([ox + s.v * np.cos(oyaw) * h, oy + s.v * np.sin(oyaw) * h, oyaw])
         self._attitude(h, bumpy=touching.size > 0 and v > 0.05)
-        mud = [world.hazards.drag[i] for i in touching if HAZARDS[world.hazards.kind[i]].name == "mud"]
+        mud = [d for i, d in zip(touching, drags) if HAZARDS[world.hazards.kind[i]].name == "mud"]
         depth = np.clip((max(mud, default=0.0) - SINK_FROM_DRAG) / (1.0 - SINK_FROM_DRAG), 0.0, 1.0)
         s.sink += (SINK_PITCH_RAD * depth - s.sink) * min(1.0, h / SINK_TIME_S)
+
+    def drags(self, world: RowWorld, touching: np.ndarray) -> np.ndarray:
+        """Drag of each touched hazard now: mud and weeds hold the robot back the more, the
+        further it has pushed into them (over SOFT_GROUND_RAMP_M)."""
+        hz = world.hazards
+        centre_x = self._centre()[0]
+        drags = hz.drag[touching].astype(float)
+        for n, i in enumerate(touching):
+            if HAZARDS[hz.kind[i]].name in SOFT_GROUND:
+                depth = centre_x - (hz.x[i] - hz.radius[i])
+                drags[n] *= float(np.clip(depth / SOFT_GROUND_RAMP_M, 0.2, 1.0))
+        return drags
 
     def _attitude(self, h: float, bumpy: bool) -> None:
         """Pitch and roll from uneven ground, with jolts when driving over things."""

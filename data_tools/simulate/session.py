@@ -39,7 +39,8 @@ FOLIAGE_REACH_M = 0.10
 LODGED_REACH_M = 0.08
 WEED_FOLIAGE_M = 0.15  # weed blades reach this far beyond a clump's stems
 LODGED_AFTER_STEPS = 6  # a failure this soon after a lodged pull is put down to it
-SLIP_RATE_PER_STEP = 0.0002  # sudden sideways slides, per autonomous step at hazard_scale 1
+DRIFT_PRECURSOR_STEPS, DRIFT_PRECURSOR_M = 5, 0.08  # off-centre this long before: a drift
+SLIP_RATE_PER_STEP = 0.0001  # sudden sideways slides, per autonomous step (any hazard_scale)
 SLIP_SPEED_M_S = (0.5, 0.8)
 # Things that count as "an obstacle ahead" in the ground truth (pebbles do not).
 OBSTACLE_KINDS = [i for i, k in enumerate(HAZARDS) if k.name != "pebble"]
@@ -78,11 +79,10 @@ class LogSpec:
 TRUTH_COLUMNS = ("camera_occluded", "lidar_occluded", "obstacle_distance_m", "failure_cause",
                  "heading_rad", "distance_ratio", "failure_mechanism", "camera_occlusion_cause",
                  "lidar_occlusion_cause")  # docs/raw_logs.md
-# What set a run on its way to failure (docs/simulator.md); "slip" and "drift" show nothing
-# beforehand in the sensors.
+# What set a run on its way to failure (docs/simulator.md); a "slip" shows nothing beforehand
+# in the sensors.
 MECHANISMS = ("lodged_row", "blocked_lane", "unseen_obstacle", "weeds", "mud", "passing",
-              "slip", "drift")
-NO_PRECURSOR = ("slip", "drift")
+              "drift", "slip")
 
 
 @dataclass(frozen=True)
@@ -142,6 +142,7 @@ class LogSimulation:
         self.physics_rng = physics_rng
         self.run_start_x = START_X_M  # where the current run began (a lodged pull builds from it)
         self.slip_steps_left = 0
+        self.lateral_trail: deque = deque(maxlen=DRIFT_PRECURSOR_STEPS + 1)
         self.pulled_steps_ago = LODGED_AFTER_STEPS + 1  # steps since the row fit was pulled
         self.controller = Controller(perception_rng)
         self.occlusions = OcclusionEvents(occlusion_rng)
@@ -168,6 +169,7 @@ class LogSimulation:
                 command = self.controller.step(ranges, self.robot.state.odometry, pull)
                 plan = command.plan
                 trail.append((self.robot.state.x, self.robot.state.y))
+                self.lateral_trail.append(self.robot.state.y)
                 failure = pending.cause if pending else self._stuck(trail, command.v)
                 mechanism = self._mechanism(failure, pending) if failure else None
             yield Step(index, step_stamp_ns(self.spec.start_ns, index), autonomous,
@@ -182,6 +184,7 @@ class LogSimulation:
                 carry_at = manual_left // 2
                 pending = None
                 trail.clear()
+                self.lateral_trail.clear()
             elif autonomous:
                 self._maybe_slip()
                 pending = self.robot.advance(self.world, command.v, command.omega,
@@ -207,7 +210,8 @@ class LogSimulation:
         near = np.flatnonzero(np.abs(hz.x - s.x) < 1.0)
         weeds = [hz.height[i] for i in near if HAZARDS[hz.kind[i]].name in WEED_KINDS
                  and np.hypot(hz.x[i] - s.x, hz.y[i] - s.y) < hz.radius[i] + WEED_FOLIAGE_M]
-        mud = [hz.drag[i] for i in self.robot.touching(self.world)
+        touching = self.robot.touching(self.world)
+        mud = [drag for i, drag in zip(touching, self.robot.drags(self.world, touching))
                if HAZARDS[hz.kind[i]].name == "mud"]
         return Situation(float(gap), max(weeds, default=0.0), max(mud, default=0.0))
 
@@ -226,7 +230,7 @@ class LogSimulation:
         """Now and then the robot slides sideways with nothing to see beforehand."""
         self.slip_steps_left = max(self.slip_steps_left - 1, 0)
         u, side, speed = self.physics_rng.random(3)
-        if u < SLIP_RATE_PER_STEP * self.spec.hazard_scale:
+        if u < SLIP_RATE_PER_STEP:
             self.robot.slip((1.0 if side < 0.5 else -1.0) * (SLIP_SPEED_M_S[0] + speed * (
                 SLIP_SPEED_M_S[1] - SLIP_SPEED_M_S[0])))
             self.slip_steps_left = 3
@@ -247,7 +251,13 @@ class LogSimulation:
             return "slip"
         if self.pulled_steps_ago <= LODGED_AFTER_STEPS:
             return "lodged_row"
-        return "passing" if mode == "passing" else "drift"
+        if mode == "passing":
+            return "passing"
+        # Into the row without a cause of ours: a slow drift if the robot was already well off
+        # the centre a few steps before (visible), else a slide nothing showed.
+        drifting = len(self.lateral_trail) == self.lateral_trail.maxlen \
+            and abs(self.lateral_trail[0]) > DRIFT_PRECURSOR_M
+        return "drift" if drifting else "slip"
 
     def _sense(self, index: int, occlusion: Occlusion, light) -> tuple[bytes, np.ndarray, bool]:
         """JPEG, scan, and whether vegetation or an obstacle blocks the LiDAR's view."""

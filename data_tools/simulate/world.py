@@ -54,13 +54,13 @@ WEED_KINDS = tuple(WEED_STEMS)
 # row fit follows the leaning stalks and reads that row line closer than it is, so the robot is
 # steered away from it, towards the other row; a strong pull takes it into the stalks.
 LODGING_PER_100M = 2.2  # at hazard_scale 1
-LODGING_LENGTH_M = (3.0, 8.0)
+LODGING_LENGTH_M = (6.0, 12.0)
 LODGING_LEAN_RAD = (0.45, 0.8)  # 25-45 degrees into the lane
 # How far the row fit is pulled at full strength: mostly a little (the robot passes close to
 # the other row), often too far (it drives into it).
 LODGING_PULL_M = {"weak": (0.0, 0.06), "strong": (0.34, 0.5)}
 LODGING_STRONG_FRACTION = 0.55
-LODGING_RAMP_M = (1.2, 2.5)  # distance over which the pull builds up
+LODGING_RAMP_M = (3.0, 5.0)  # distance over which the pull builds up (a steady drift)
 HAZARD_INDEX = {kind.name: index for index, kind in enumerate(HAZARDS)}
 
 

@@ -23,7 +23,7 @@ def test_a_leaf_on_the_lidar_hides_the_rows_but_leaves_numbers():
     scan = np.full(1081, 0.08, np.float32)
     row = dict(zip(FEATURE_NAMES, lidar_features(scan, START, END)))
     assert row["lidar_near_fraction"] == 1.0
-    assert row["row_left_near"] == MISSING and row["row_right_far"] == MISSING
+    assert row["row_left_offset"] == MISSING and row["row_right_slope"] == MISSING
 
 
 def test_row_lines_are_found_on_both_sides():
@@ -32,8 +32,9 @@ def test_row_lines_are_found_on_both_sides():
         scan = np.abs(0.38 / np.sin(angles))  # two walls 0.38 m to the left and right
     scan[np.abs(np.sin(angles)) < 0.1] = np.inf
     row = dict(zip(FEATURE_NAMES, lidar_features(scan, START, END)))
-    assert row["row_left_near"] == pytest.approx(0.38, abs=0.01)
-    assert row["row_right_near"] == pytest.approx(0.38, abs=0.01)
+    assert row["row_left_offset"] == pytest.approx(0.38, abs=0.01)
+    assert row["row_right_offset"] == pytest.approx(0.38, abs=0.01)
+    assert abs(row["row_left_slope"]) < 0.01 and row["corridor_ahead"] == 5.0
 
 
 def test_an_undecodable_image_is_an_error():

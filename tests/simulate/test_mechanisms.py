@@ -60,7 +60,7 @@ def test_a_lodged_row_drifts_the_robot_into_the_other_row_with_canopy_contact():
     assert last.failure in ("hit_stalks", "left_row") and last.mechanism == "lodged_row"
     # The precursor: a drift away from the lodged (left) row over several frames, heading and
     # planning across the right row line ...
-    lateral = np.array([lateral_m(step) for step in run[-8:]])
+    lateral = np.array([lateral_m(step) for step in run[-12:]])
     assert np.all(np.diff(lateral[:-1]) < 0.01) and lateral[0] - lateral[-1] > 0.1
     for step in run[-5:]:
         heading, (x, y) = step.truth.heading_rad, step.plan[-1, :2]

@@ -32,6 +32,9 @@ LIDAR_FAR_M = 10.0  # no return counts as this far
 LEAF_RANGE_M = 0.3  # paper: LiDAR occlusion threshold; closer returns are leaves on the sensor
 SECTOR_EDGES_DEG = np.linspace(-67.5, 67.5, 10)  # nine 15-degree sectors ahead
 IMAGE_GRID = (4, 4)  # rows x columns of the image's block means
+CORRIDOR_CLEAR_M = 5.0  # nothing solid ahead in the corridor
+CLUSTER_POINTS, CLUSTER_DEPTH_M, CLUSTER_WIDTH_M = 8, 0.1, 0.06
+ROW_MIN_POINTS, ROW_INLIER_M = 8, 0.08
 # A quantity the frame does not show (a row line hidden by a leaf): a number, not NaN, so that
 # its change over the last frames still tells the trees what it was before.
 MISSING = 0.0
@@ -63,15 +66,38 @@ def lidar_features(ranges_m: np.ndarray, start_angle_rad: float, end_angle_rad: 
         out.append(float(ranges[sector].min()) if sector.any() else LIDAR_FAR_M)
     x, y = clipped * np.cos(angles), clipped * np.sin(angles)
     corridor = valid & (np.abs(y) < 0.2) & (x > 0.05) & (x < 4.0)
-    ahead = float(x[corridor].min()) if corridor.any() else 5.0
-    front = corridor & (x < ahead + 0.3)
+    ahead = _first_solid(x[corridor], y[corridor])
+    front = corridor & (x >= ahead) & (x < ahead + CLUSTER_DEPTH_M)
     out += [ahead, float(np.sum(corridor & (x < 2.5))),
             float(np.ptp(y[front])) if front.any() else 0.0]
     for side in (1.0, -1.0):
-        for low, high in ((0.3, 1.5), (1.5, 3.0)):
-            band = far & (x > low) & (x < high) & (side * y > 0.1) & (side * y < 0.8)
-            out.append(float(np.median(side * y[band])) if band.sum() >= 5 else MISSING)
+        out += _row_line(x[far], side * y[far])
     return out
+
+
+def _first_solid(along_m: np.ndarray, lateral_m: np.ndarray) -> float:
+    """Distance to the first solid thing ahead: a slice of CLUSTER_DEPTH_M along the corridor
+    with CLUSTER_POINTS returns spread over CLUSTER_WIDTH_M or more (a leaf in the scan plane is
+    narrower). CORRIDOR_CLEAR_M when there is none."""
+    cells = np.floor(along_m / CLUSTER_DEPTH_M).astype(int)
+    for cell in np.unique(cells):
+        inside = cells == cell
+        if inside.sum() >= CLUSTER_POINTS and np.ptp(lateral_m[inside]) >= CLUSTER_WIDTH_M:
+            return float(along_m[inside].min())
+    return CORRIDOR_CLEAR_M
+
+
+def _row_line(along_m: np.ndarray, lateral_m: np.ndarray) -> list:
+    """Robust line fit to one side's row: lateral distance at the sensor and its slope."""
+    band = (along_m > 0.2) & (along_m < 3.0) & (lateral_m > 0.12) & (lateral_m < 0.9)
+    u, w = along_m[band], lateral_m[band]
+    for _ in range(2):  # fit, drop the points far from the line (leaves, weeds), fit again
+        if u.size < ROW_MIN_POINTS:
+            return [MISSING, MISSING]
+        slope, offset = np.polyfit(u, w, 1)
+        keep = np.abs(w - (offset + slope * u)) < ROW_INLIER_M
+        u, w = u[keep], w[keep]
+    return [float(offset), float(slope)]
 
 
 def path_features(path_xy: np.ndarray) -> list:
@@ -105,7 +131,7 @@ FEATURE_NAMES = (
     ["lidar_near_fraction", "lidar_centre_median"]
     + [f"lidar_sector{i}_min" for i in range(len(SECTOR_EDGES_DEG) - 1)]
     + ["corridor_ahead", "corridor_points", "corridor_width"]
-    + [f"row_{side}_{band}" for side in ("left", "right") for band in ("near", "far")]
+    + [f"row_{side}_{part}" for side in ("left", "right") for part in ("offset", "slope")]
     + ["path_reach", "path_y3", "path_y6", "path_y9", "path_max_abs_y", "path_shift"]
     + ["image_mean", "image_std", "image_sharpness"]
     + [f"image_grey_{i}" for i in range(IMAGE_GRID[0] * IMAGE_GRID[1])]
