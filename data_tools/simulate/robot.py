@@ -31,7 +31,7 @@ SINK_PITCH_RAD = np.radians(7.0)
 SINK_FROM_DRAG = 0.4
 SINK_TIME_S = 0.8
 SOFT_GROUND = ("mud", "weeds", "dense_weeds")
-SOFT_GROUND_RAMP_M = 0.5
+SOFT_GROUND_RAMP_M = 0.15
 
 
 @dataclass

@@ -45,9 +45,11 @@ HAZARDS = (
     HazardKind("fallen_stalk", 3.0, (0.30, 0.55), (0.03, 0.05), False, (0.05, 0.15), 0.10),
     # Sparse clumps slow the robot down; dense patches fill the lane and get it stuck.
     HazardKind("weeds", 3.0, (0.10, 0.24), (0.15, 0.55), False, (0.15, 0.5), 0.30),
-    HazardKind("dense_weeds", 0.9, (0.28, 0.45), (0.35, 0.70), False, (0.85, 0.97), 0.08),
-    HazardKind("mud", 2.2, (0.30, 0.90), (0.0, 0.0), False, (0.20, 1.00), 0.15),
+    HazardKind("dense_weeds", 0.9, (0.28, 0.45), (0.35, 0.70), False, (0.96, 0.995), 0.08),
+    HazardKind("mud", 2.2, (0.30, 0.90), (0.0, 0.0), False, (0.20, 0.55), 0.15),
 )
+# Mud is shallow (it slows the robot: kind.drag) or deep (it holds it fast).
+MUD_DEEP_FRACTION, MUD_DEEP_DRAG = 0.3, (0.95, 1.0)
 WEED_STEMS = {"weeds": 1, "dense_weeds": 3}  # stems and blades per clump, relative
 WEED_KINDS = tuple(WEED_STEMS)
 # Lodged stretches: after wind, the plants of one row lean far into the lane. The controller's
@@ -361,6 +363,7 @@ def _draw_hazard(kind_index: int, kind: HazardKind, length_m: float, rng) -> dic
         width = min(rng.uniform(0.2, 0.45), LANE_HALF_WIDTH_M)
     elif kind.name == "fallen_stalk":
         width = 0.02
+    deep = rng.random() < MUD_DEEP_FRACTION
     palette = HAZARD_COLOURS[kind.name]
     base = np.array(palette[int(rng.integers(len(palette)))], dtype=float)
     return {
@@ -371,7 +374,7 @@ def _draw_hazard(kind_index: int, kind: HazardKind, length_m: float, rng) -> dic
         "width": width,
         "angle": rng.uniform(-0.9, 0.9) if kind.name == "fallen_stalk" else 0.0,
         "height": rng.uniform(*kind.height_m),
-        "drag": rng.uniform(*kind.drag),
+        "drag": rng.uniform(*(MUD_DEEP_DRAG if kind.name == "mud" and deep else kind.drag)),
         "rigid": kind.rigid,
         "colour": tuple(np.clip(base + rng.normal(0, 12, 3), 0, 255).astype(int)),
         "seed": int(rng.integers(2**31)),

@@ -23,18 +23,28 @@ def test_a_leaf_on_the_lidar_hides_the_rows_but_leaves_numbers():
     scan = np.full(1081, 0.08, np.float32)
     row = dict(zip(FEATURE_NAMES, lidar_features(scan, START, END)))
     assert row["lidar_near_fraction"] == 1.0
-    assert row["row_left_offset"] == MISSING and row["row_right_slope"] == MISSING
+    assert row["lane_offset"] == MISSING and row["lane_fit_share"] == 0.0
 
 
-def test_row_lines_are_found_on_both_sides():
+@pytest.mark.parametrize("offset_m, heading_rad", [(0.0, 0.0), (0.12, 0.1), (-0.15, -0.2)])
+def test_the_lane_fit_finds_the_robots_place_between_the_rows(offset_m, heading_rad):
+    """Stalks every 0.2 m on six row lines; the robot off-centre and turned."""
+    rows_y = (np.arange(-3, 3) + 0.5) * 0.76
+    along = np.arange(-3.0, 6.0, 0.2)
+    world = np.array([(x, y) for y in rows_y for x in along])
+    dx, dy = world[:, 0], world[:, 1] - offset_m
+    c, s = np.cos(heading_rad), np.sin(heading_rad)
+    x, y = c * dx + s * dy, -s * dx + c * dy  # into the robot's frame
     angles = np.linspace(START, END, 1081)
-    with np.errstate(divide="ignore"):
-        scan = np.abs(0.38 / np.sin(angles))  # two walls 0.38 m to the left and right
-    scan[np.abs(np.sin(angles)) < 0.1] = np.inf
+    scan = np.full(1081, np.inf)
+    for bearing, distance in sorted(zip(np.arctan2(y, x), np.hypot(x, y)), key=lambda p: -p[1]):
+        beam = int(round((bearing - START) / (END - START) * 1080))
+        if 0 <= beam < 1081 and abs(angles[beam] - bearing) < 0.01:
+            scan[beam] = distance
     row = dict(zip(FEATURE_NAMES, lidar_features(scan, START, END)))
-    assert row["row_left_offset"] == pytest.approx(0.38, abs=0.01)
-    assert row["row_right_offset"] == pytest.approx(0.38, abs=0.01)
-    assert abs(row["row_left_slope"]) < 0.01 and row["corridor_ahead"] == 5.0
+    assert row["lane_offset"] == pytest.approx(offset_m, abs=0.025)
+    assert row["lane_heading"] == pytest.approx(heading_rad, abs=0.03)
+    assert row["lane_fit_share"] > 0.5
 
 
 def test_an_undecodable_image_is_an_error():

@@ -34,7 +34,9 @@ SECTOR_EDGES_DEG = np.linspace(-67.5, 67.5, 10)  # nine 15-degree sectors ahead
 IMAGE_GRID = (4, 4)  # rows x columns of the image's block means
 CORRIDOR_CLEAR_M = 5.0  # nothing solid ahead in the corridor
 CLUSTER_POINTS, CLUSTER_DEPTH_M, CLUSTER_WIDTH_M = 8, 0.1, 0.06
-ROW_MIN_POINTS, ROW_INLIER_M = 8, 0.08
+ROW_SPACING_M = 0.76  # corn rows 30 in apart (the field's layout, known to the robot)
+LANE_HEADINGS_RAD = np.radians(np.arange(-24.0, 24.1, 1.5))
+LANE_BIN_M, LANE_MIN_POINTS = 0.02, 20
 # A quantity the frame does not show (a row line hidden by a leaf): a number, not NaN, so that
 # its change over the last frames still tells the trees what it was before.
 MISSING = 0.0
@@ -70,9 +72,7 @@ def lidar_features(ranges_m: np.ndarray, start_angle_rad: float, end_angle_rad: 
     front = corridor & (x >= ahead) & (x < ahead + CLUSTER_DEPTH_M)
     out += [ahead, float(np.sum(corridor & (x < 2.5))),
             float(np.ptp(y[front])) if front.any() else 0.0]
-    for side in (1.0, -1.0):
-        out += _row_line(x[far], side * y[far])
-    return out
+    return out + _lane_fit(x[far], y[far])
 
 
 def _first_solid(along_m: np.ndarray, lateral_m: np.ndarray) -> float:
@@ -87,17 +87,29 @@ def _first_solid(along_m: np.ndarray, lateral_m: np.ndarray) -> float:
     return CORRIDOR_CLEAR_M
 
 
-def _row_line(along_m: np.ndarray, lateral_m: np.ndarray) -> list:
-    """Robust line fit to one side's row: lateral distance at the sensor and its slope."""
-    band = (along_m > 0.2) & (along_m < 3.0) & (lateral_m > 0.12) & (lateral_m < 0.9)
-    u, w = along_m[band], lateral_m[band]
-    for _ in range(2):  # fit, drop the points far from the line (leaves, weeds), fit again
-        if u.size < ROW_MIN_POINTS:
-            return [MISSING, MISSING]
-        slope, offset = np.polyfit(u, w, 1)
-        keep = np.abs(w - (offset + slope * u)) < ROW_INLIER_M
-        u, w = u[keep], w[keep]
-    return [float(offset), float(slope)]
+def _lane_fit(x_m: np.ndarray, y_m: np.ndarray) -> list:
+    """The robot's place in the lane from the stalks: offset from the lane centre (left
+    positive), heading relative to the rows, and the share of returns on the fitted row lines.
+
+    For each candidate heading the returns are turned into the rows' frame and folded onto one
+    row spacing; the rows (this lane's and those beyond) pile up in one bin where the heading is
+    right. Leaves and leaning stalks in the lane spread out instead.
+    """
+    keep = (np.abs(x_m) < 3.0) & (np.abs(y_m) < 2.0)
+    if keep.sum() < LANE_MIN_POINTS:
+        return [MISSING, MISSING, 0.0]
+    x, y = x_m[keep], y_m[keep]
+    lateral = x[None, :] * np.sin(LANE_HEADINGS_RAD)[:, None] \
+        + y[None, :] * np.cos(LANE_HEADINGS_RAD)[:, None]
+    bins = round(ROW_SPACING_M / LANE_BIN_M)
+    phase = np.floor(np.mod(lateral, ROW_SPACING_M) / LANE_BIN_M).astype(int) % bins
+    counts = np.bincount((phase + bins * np.arange(len(LANE_HEADINGS_RAD))[:, None]).ravel(),
+                         minlength=bins * len(LANE_HEADINGS_RAD)).reshape(-1, bins)
+    smooth = counts + np.roll(counts, 1, axis=1) + np.roll(counts, -1, axis=1)
+    heading, peak = np.unravel_index(np.argmax(smooth), smooth.shape)
+    offset = ROW_SPACING_M / 2 - (peak + 0.5) * LANE_BIN_M
+    offset = (offset + ROW_SPACING_M / 2) % ROW_SPACING_M - ROW_SPACING_M / 2
+    return [float(offset), float(LANE_HEADINGS_RAD[heading]), float(smooth[heading, peak] / x.size)]
 
 
 def path_features(path_xy: np.ndarray) -> list:
@@ -131,7 +143,7 @@ FEATURE_NAMES = (
     ["lidar_near_fraction", "lidar_centre_median"]
     + [f"lidar_sector{i}_min" for i in range(len(SECTOR_EDGES_DEG) - 1)]
     + ["corridor_ahead", "corridor_points", "corridor_width"]
-    + [f"row_{side}_{part}" for side in ("left", "right") for part in ("offset", "slope")]
+    + ["lane_offset", "lane_heading", "lane_fit_share"]
     + ["path_reach", "path_y3", "path_y6", "path_y9", "path_max_abs_y", "path_shift"]
     + ["image_mean", "image_std", "image_sharpness"]
     + [f"image_grey_{i}" for i in range(IMAGE_GRID[0] * IMAGE_GRID[1])]
