@@ -107,13 +107,13 @@ class Robot:
 
     def drags(self, world: RowWorld, touching: np.ndarray) -> np.ndarray:
         """Drag of each touched hazard now: mud and weeds hold the robot back the more, the
-        further it has pushed into them (over SOFT_GROUND_RAMP_M)."""
+        further its front has pushed into them (over SOFT_GROUND_RAMP_M)."""
         hz = world.hazards
-        centre_x = self._centre()[0]
+        front_x = self.state.x + BODY_FRONT_M * np.cos(self.state.yaw)
         drags = hz.drag[touching].astype(float)
         for n, i in enumerate(touching):
             if HAZARDS[hz.kind[i]].name in SOFT_GROUND:
-                depth = centre_x - (hz.x[i] - hz.radius[i])
+                depth = front_x - (hz.x[i] - hz.radius[i])
                 drags[n] *= float(np.clip(depth / SOFT_GROUND_RAMP_M, 0.2, 1.0))
         return drags
 

@@ -39,30 +39,30 @@ class HazardKind:
 # Heights are relative to the robot (robot.py): ground clearance 0.08 m, LiDAR plane at 0.16 m.
 HAZARDS = (
     HazardKind("rock", 1.3, (0.07, 0.19), (0.20, 0.32), True, (0.0, 0.0), 0.28),
-    HazardKind("low_rock", 0.25, (0.06, 0.14), (0.09, 0.145), True, (0.0, 0.0), 0.25),
+    HazardKind("low_rock", 0.12, (0.06, 0.14), (0.09, 0.145), True, (0.0, 0.0), 0.25),
     HazardKind("debris", 0.5, (0.08, 0.17), (0.18, 0.40), True, (0.0, 0.0), 0.26),
     HazardKind("pebble", 4.0, (0.03, 0.07), (0.02, 0.06), False, (0.0, 0.05), 0.30),
     HazardKind("fallen_stalk", 3.0, (0.30, 0.55), (0.03, 0.05), False, (0.05, 0.15), 0.10),
     # Sparse clumps slow the robot down; dense patches fill the lane and get it stuck.
     HazardKind("weeds", 3.0, (0.10, 0.24), (0.15, 0.55), False, (0.15, 0.5), 0.30),
-    HazardKind("dense_weeds", 0.9, (0.28, 0.45), (0.35, 0.70), False, (0.96, 0.995), 0.08),
+    HazardKind("dense_weeds", 1.1, (0.28, 0.45), (0.35, 0.70), False, (0.96, 0.995), 0.08),
     HazardKind("mud", 2.2, (0.30, 0.90), (0.0, 0.0), False, (0.20, 0.55), 0.15),
 )
 # Mud is shallow (it slows the robot: kind.drag) or deep (it holds it fast).
-MUD_DEEP_FRACTION, MUD_DEEP_DRAG = 0.3, (0.95, 1.0)
+MUD_DEEP_FRACTION, MUD_DEEP_DRAG = 0.15, (0.95, 1.0)
 WEED_STEMS = {"weeds": 1, "dense_weeds": 3}  # stems and blades per clump, relative
 WEED_KINDS = tuple(WEED_STEMS)
 # Lodged stretches: after wind, the plants of one row lean far into the lane. The controller's
 # row fit follows the leaning stalks and reads that row line closer than it is, so the robot is
 # steered away from it, towards the other row; a strong pull takes it into the stalks.
-LODGING_PER_100M = 2.2  # at hazard_scale 1
+LODGING_PER_100M = 2.6  # at hazard_scale 1
 LODGING_LENGTH_M = (6.0, 12.0)
 LODGING_LEAN_RAD = (0.45, 0.8)  # 25-45 degrees into the lane
 # How far the row fit is pulled at full strength: mostly a little (the robot passes close to
 # the other row), often too far (it drives into it).
-LODGING_PULL_M = {"weak": (0.0, 0.06), "strong": (0.34, 0.5)}
+LODGING_PULL_M = {"weak": (0.0, 0.06), "strong": (0.4, 0.55)}
 LODGING_STRONG_FRACTION = 0.55
-LODGING_RAMP_M = (3.0, 5.0)  # distance over which the pull builds up (a steady drift)
+LODGING_RAMP_M = (2.0, 3.5)  # distance over which the pull builds up (a steady drift)
 HAZARD_INDEX = {kind.name: index for index, kind in enumerate(HAZARDS)}
 
 

@@ -65,7 +65,8 @@ def test_measurement_reports_no_return_as_inf_and_dropouts_as_zero():
 
 def test_a_leaf_on_the_scanner_makes_the_centre_median_small():
     clear = np.full(lidar.N_BEAMS, 2.0, dtype=np.float32)
-    cover = LidarCover(centre=0.0, half_span=np.radians(100), distance=0.08, holes=0.1)
+    cover = LidarCover(cause="hanging_leaf", centre=0.0, half_span=np.radians(100), distance=0.08,
+                       holes=0.1)
     ranges = cover.apply(clear, np.random.default_rng(0))
     centre = ranges[np.abs(lidar.BEAM_ANGLES) <= np.radians(107.5)]
     assert np.median(centre) < 0.3

@@ -32,6 +32,7 @@ LIDAR_FAR_M = 10.0  # no return counts as this far
 LEAF_RANGE_M = 0.3  # paper: LiDAR occlusion threshold; closer returns are leaves on the sensor
 SECTOR_EDGES_DEG = np.linspace(-67.5, 67.5, 10)  # nine 15-degree sectors ahead
 IMAGE_GRID = (4, 4)  # rows x columns of the image's block means
+CORRIDOR_HALF_WIDTH_M = 0.26  # the robot's half width and 10 cm
 CORRIDOR_CLEAR_M = 5.0  # nothing solid ahead in the corridor
 CLUSTER_POINTS, CLUSTER_DEPTH_M, CLUSTER_WIDTH_M = 8, 0.1, 0.06
 ROW_SPACING_M = 0.76  # corn rows 30 in apart (the field's layout, known to the robot)
@@ -67,7 +68,7 @@ def lidar_features(ranges_m: np.ndarray, start_angle_rad: float, end_angle_rad: 
         sector = far & (degrees >= low) & (degrees < high)
         out.append(float(ranges[sector].min()) if sector.any() else LIDAR_FAR_M)
     x, y = clipped * np.cos(angles), clipped * np.sin(angles)
-    corridor = valid & (np.abs(y) < 0.2) & (x > 0.05) & (x < 4.0)
+    corridor = valid & (np.abs(y) < CORRIDOR_HALF_WIDTH_M) & (x > 0.05) & (x < 4.0)
     ahead = _first_solid(x[corridor], y[corridor])
     front = corridor & (x >= ahead) & (x < ahead + CLUSTER_DEPTH_M)
     out += [ahead, float(np.sum(corridor & (x < 2.5))),
