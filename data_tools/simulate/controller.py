@@ -26,9 +26,12 @@ ROW_GATE_M = 0.14  # points this close to the predicted row line count as row
 MIN_ROW_POINTS = 6
 LEAF_FILTER_M = 0.3  # returns closer than this are ignored (leaves brushing the sensor)
 OBSTACLE_LOOKAHEAD_M = 2.5
-OBSTACLE_CORRIDOR_M = 0.30  # in-lane points within this of the centre line can be obstacles
+OBSTACLE_CORRIDOR_M = 0.24  # in-lane points within this of the centre line can be obstacles
 SOLID_CELL_POINTS = 4  # returns in a 10 cm cell that make it solid
 MIN_OBSTACLE_WIDTH_M = 0.06
+# A rock or a box returns its front face; a weed clump returns stems all through its depth. The
+# controller drives into vegetation (most of it gives way; dense patches do not).
+VEGETATION_DEPTH_M = 0.12
 PASSING_MARGIN_M = 0.06
 PASSING_SPEED_M_S = 0.45
 BLOCKED_SPEED_M_S = 0.25
@@ -136,7 +139,8 @@ class Controller:
 
         Leaves in the scan plane give scattered returns or a short dense patch a few centimetres
         wide; a rock, a box or a weed clump fills cells of 10 cm with several returns each, over
-        a width of at least MIN_OBSTACLE_WIDTH_M.
+        a width of at least MIN_OBSTACLE_WIDTH_M, and a weed clump also deep into it (it is
+        driven into, not avoided).
         """
         sel = (along > 0.05) & (along < OBSTACLE_LOOKAHEAD_M) & \
             (np.abs(lateral) < OBSTACLE_CORRIDOR_M)
@@ -152,8 +156,11 @@ class Controller:
         band = np.floor((u - u.min()) / 0.3).astype(int)
         for b in np.unique(band):
             near = band == b
-            if w[near].max() - w[near].min() >= MIN_OBSTACLE_WIDTH_M:
-                return Obstacle(float(u[near].min()), float(w[near].min()), float(w[near].max()))
+            if np.ptp(w[near]) < MIN_OBSTACLE_WIDTH_M:
+                continue
+            if np.ptp(u[near]) >= VEGETATION_DEPTH_M:  # returns deep inside: weeds, push on
+                continue
+            return Obstacle(float(u[near].min()), float(w[near].min()), float(w[near].max()))
         return None
 
     def _plan(self, obstacle: Obstacle | None) -> Command:

@@ -20,7 +20,7 @@ from .lidar import BEAM_ANGLES, RANGE_MIN_M
 from .robot import CAMERA_HEIGHT_M, LIDAR_HEIGHT_M
 
 OCCLUSION_CAUSES = ("hanging_leaf", "canopy_contact", "weeds", "mud")  # module docstring
-START_RATE = {"camera": 0.012, "lidar": 0.012, "both": 0.026}  # hanging leaves, per frame
+START_RATE = {"camera": 0.012, "lidar": 0.012, "both": 0.03}  # hanging leaves, per frame
 SHORT_DURATIONS = (1, 2, 3)
 SHORT_WEIGHTS = (0.6, 0.3, 0.1)
 LONG_FRACTION = 0.03  # events lasting 4-8 frames
@@ -31,7 +31,7 @@ PARTIAL_LIDAR_FRACTION = 0.06  # leaves that cover only part of the scan's centr
 # from the foliage of the nearer row to CONTACT_MAX_P once it is CONTACT_FULL_M deeper in.
 CONTACT_START_M = 0.0
 CONTACT_FULL_M = 0.08
-CONTACT_MAX_P = 0.6
+CONTACT_MAX_P = 0.5
 CONTACT_SENSORS = {"both": 0.5, "lidar": 0.25, "camera": 0.25}  # what a contact covers
 CONTACT_DURATIONS = (1, 2)
 WEEDS_P = 0.6  # per frame, for each sensor the weeds around it overtop

@@ -246,7 +246,9 @@ class LogSimulation:
             kinds = {HAZARDS[hz.kind[i]].name for i in self.robot.touching(self.world)}
             if kinds & set(WEED_KINDS):
                 return "weeds"
-            return "mud" if "mud" in kinds else ("blocked_lane" if mode == "blocked" else "drift")
+            if "mud" in kinds:
+                return "mud"
+            return "blocked_lane" if mode == "blocked" else "unseen_obstacle"
         if self.slip_steps_left > 0:
             return "slip"
         if self.pulled_steps_ago <= LODGED_AFTER_STEPS:

@@ -57,7 +57,7 @@ WEED_KINDS = tuple(WEED_STEMS)
 # steered away from it, towards the other row; a strong pull takes it into the stalks.
 LODGING_PER_100M = 2.6  # at hazard_scale 1
 LODGING_LENGTH_M = (6.0, 12.0)
-LODGING_LEAN_RAD = (0.45, 0.8)  # 25-45 degrees into the lane
+LODGING_LEAN_RAD = (0.35, 0.6)  # 20-35 degrees into the lane
 # How far the row fit is pulled at full strength: mostly a little (the robot passes close to
 # the other row), often too far (it drives into it).
 LODGING_PULL_M = {"weak": (0.0, 0.06), "strong": (0.4, 0.55)}
