@@ -54,7 +54,7 @@ class EpisodeFeatures:
 
 
 def lidar_features(ranges_m: np.ndarray, start_angle_rad: float, end_angle_rad: float) -> list:
-    """Near-return fraction, sector minima, corridor ahead, row lines left and right."""
+    """Near-return fraction, centre median, sector minima, the corridor ahead, the lane fit."""
     ranges = np.asarray(ranges_m, dtype=np.float64)
     angles = np.linspace(start_angle_rad, end_angle_rad, len(ranges))
     centre = np.abs(angles) <= np.radians(107.5)  # paper: the centre 215 degrees
@@ -110,7 +110,8 @@ def _lane_fit(x_m: np.ndarray, y_m: np.ndarray) -> list:
     heading, peak = np.unravel_index(np.argmax(smooth), smooth.shape)
     offset = ROW_SPACING_M / 2 - (peak + 0.5) * LANE_BIN_M
     offset = (offset + ROW_SPACING_M / 2) % ROW_SPACING_M - ROW_SPACING_M / 2
-    return [float(offset), float(LANE_HEADINGS_RAD[heading]), float(smooth[heading, peak] / x.size)]
+    share = smooth[heading, peak] / x.size
+    return [float(offset), float(LANE_HEADINGS_RAD[heading]), float(share)]
 
 
 def path_features(path_xy: np.ndarray) -> list:
@@ -131,13 +132,17 @@ def image_features(jpeg: bytes) -> list:
     image = image.astype(np.float32)
     grey = image.mean(axis=2)
     green = image[..., 1] - 0.5 * (image[..., 0] + image[..., 2])
-    rows, cols = IMAGE_GRID
     h, w = grey.shape
-    blocks = lambda a: a[: h - h % rows, : w - w % cols].reshape(
-        rows, h // rows, cols, w // cols).mean(axis=(1, 3)).ravel()
     ground = image[h * 3 // 4:, w // 4: w * 3 // 4].reshape(-1, 3).mean(axis=0)
     return [float(grey.mean()), float(grey.std()), float(cv2.Laplacian(grey, cv2.CV_32F).var()),
-            *blocks(grey), *blocks(green), *ground]
+            *_block_means(grey), *_block_means(green), *ground]
+
+
+def _block_means(channel: np.ndarray) -> np.ndarray:
+    rows, cols = IMAGE_GRID
+    h, w = channel.shape
+    return channel[: h - h % rows, : w - w % cols].reshape(
+        rows, h // rows, cols, w // cols).mean(axis=(1, 3)).ravel()
 
 
 FEATURE_NAMES = (
