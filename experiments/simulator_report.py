@@ -1,4 +1,4 @@
-"""Figures that check the simulator (issue 3): determinism, label rates, labeller, difficulty.
+"""Figures that check the simulator: determinism, label rates, labeller, difficulty.
 
     python experiments/simulator_report.py --preset demo --format rosbag1 --work /tmp/simreport
 
@@ -183,7 +183,7 @@ def _counts(values):
     return Counter(values)
 
 
-def reference_learner(episodes: Path, seeds=(0,)) -> None:
+def reference_learner(episodes: Path) -> None:
     """Memoryless and history reference learners: test PR-AUC and harmless-occlusion alarms."""
     from roar_lab.data.episode import EpisodeReader, list_episodes
     from roar_lab.eval.reference import episode_features, evaluate_reference
@@ -196,17 +196,16 @@ def reference_learner(episodes: Path, seeds=(0,)) -> None:
         split_features.setdefault(split, []).append(episode_features(path))
     print(f"reference learner: features of {sum(map(len, split_features.values()))} episodes in "
           f"{time.perf_counter() - start:.0f} s")
-    for seed in seeds:
-        start = time.perf_counter()
-        results = evaluate_reference(split_features["train"], split_features["test"], seed=seed)
-        memoryless, history = results["memoryless"], results["history"]
-        ratio = memoryless.false_alarm_rate / history.false_alarm_rate \
-            if history.false_alarm_rate > 0 else float("inf")
-        print(f"  trees seed {seed} ({time.perf_counter() - start:.0f} s): test PR-AUC memoryless "
-              f"{memoryless.pr_auc:.3f}, history {history.pr_auc:.3f} (target >= 0.70); "
-              f"false alarms on {history.harmless_total_occlusion_frames} harmless "
-              f"total-occlusion frames at recall 0.6: memoryless {memoryless.false_alarm_rate:.3f}, "
-              f"history {history.false_alarm_rate:.3f} (ratio {ratio:.2f}, target >= 2)")
+    start = time.perf_counter()
+    results = evaluate_reference(split_features["train"], split_features["test"])
+    memoryless, history = results["memoryless"], results["history"]
+    ratio = memoryless.false_alarm_rate / history.false_alarm_rate \
+        if history.false_alarm_rate > 0 else float("inf")
+    print(f"  trees ({time.perf_counter() - start:.0f} s): test PR-AUC memoryless "
+          f"{memoryless.pr_auc:.3f}, history {history.pr_auc:.3f} (target >= 0.70); "
+          f"false alarms on {history.harmless_total_occlusion_frames} harmless total-occlusion "
+          f"frames at recall 0.6: memoryless {memoryless.false_alarm_rate:.3f}, "
+          f"history {history.false_alarm_rate:.3f} (ratio {ratio:.2f}, target >= 2)")
 
 
 def main() -> None:

@@ -32,7 +32,7 @@ class ConvertSettings:
     out_dir: Path
     split: str | None = None
     overwrite: bool = False
-    rate_hz: float = 3.0  # logging rate of the dataset (facts.md)
+    rate_hz: float = 3.0  # logging rate of the dataset (PAAD reference)
     staleness_s: float = 0.5
     horizon: int = 10  # T of the paper
     robot: str = "terrasentia"

@@ -1,6 +1,6 @@
 """Forward camera: 320x240 perspective rendering of the lane with OpenCV.
 
-The pinhole is the one the path projection uses (facts.md): f = 460 px, principal point (160, 120),
+The pinhole is the one the PAAD path projection uses: f = 460 px, principal point (160, 120),
 0.23 m above the ground at the robot-frame origin, optical axis level when the robot is level. So a
 planned pose at (x, y) in the robot frame falls on the image pixel where the ground under it is
 seen. Drawing order: sky, far tree line, soil (sampled through the ground-plane mapping), canopy
@@ -17,8 +17,8 @@ import numpy as np
 from . import textures
 from .world import HAZARDS, NEAR_ROWS, WEED_KINDS, WEED_STEMS, RowWorld
 
-WIDTH, HEIGHT = 320, 240  # facts.md
-FOCAL_PX = 460.0  # facts.md
+WIDTH, HEIGHT = 320, 240  # PAAD reference
+FOCAL_PX = 460.0  # PAAD reference
 CX, CY = WIDTH / 2, HEIGHT / 2
 GROUND_FIRST_ROW = 80  # rows above this are always sky (pitch stays within a few degrees)
 STALK_RANGE_M = (20.0, 10.0, 6.0)  # how far stalks are drawn: rows beside the lane, next, last

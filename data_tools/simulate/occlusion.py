@@ -6,7 +6,8 @@ Two kinds of cause, so that one frame of occlusion is ambiguous and the recent p
 - caused by the situation (``Situation``): the body pushing into the canopy of a row
   (``canopy_contact``, more likely the deeper it goes), the sensors inside a weed patch taller
   than them (``weeds``), mud thrown up onto the lens while the wheels spin in it (``mud``).
-The paper gives no rates; these give about 5 % of frames with each sensor occluded.
+The paper gives no rates; these give 10-12 % of frames with each sensor occluded (paper preset),
+about 7 % with both, of which three quarters are harmless.
 """
 
 from __future__ import annotations

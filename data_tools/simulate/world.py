@@ -11,14 +11,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-ROW_SPACING_M = 0.76  # issue 3: corn rows 0.76 m (30 in) apart
+ROW_SPACING_M = 0.76  # corn rows 0.76 m (30 in) apart
 LANE_HALF_WIDTH_M = ROW_SPACING_M / 2
 # Lateral positions of the row lines that are modelled: the two beside the lane and two more on
 # each side (seen through gaps by the LiDAR and behind the first rows by the camera).
 ROW_LINES_Y = np.array([-2.5, -1.5, -0.5, 0.5, 1.5, 2.5]) * ROW_SPACING_M
 NEAR_ROWS = (2, 3)  # indices into ROW_LINES_Y of the rows beside the lane
-STALK_SPACING_M = (0.15, 0.25)  # issue 3: stalks every 0.15-0.25 m
-STALK_RADIUS_M = (0.01, 0.025)  # issue 3: radius 1-2.5 cm
+STALK_SPACING_M = (0.15, 0.25)  # stalks every 0.15-0.25 m
+STALK_RADIUS_M = (0.01, 0.025)  # radius 1-2.5 cm
 LIDAR_PLANE_BAND_M = (0.09, 0.23)  # leaf parts in this height band can be hit by the scan plane
 ROW_START_X = -3.0  # stalks start this far behind the robot's start
 

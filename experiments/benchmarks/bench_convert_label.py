@@ -4,7 +4,7 @@
 
 Simulates the preset's ROS 1 bags and PAAD-layout folder once (not timed), then times
 `python -m data_tools.convert` for both formats and `python -m roar_lab.label` on the episodes.
-Targets (issue 2): at least 500 frames/s converting and 2,000 frames/s labelling on 2 cores.
+Targets: at least 500 frames/s converting and 2,000 frames/s labelling on 2 cores.
 """
 
 from __future__ import annotations

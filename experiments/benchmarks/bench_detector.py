@@ -1,7 +1,7 @@
 """End-to-end latency of one Detector step at batch 1, against a bare PAAD forward pass.
 
 A detector step is: JPEG decode and ImageNet normalisation, path rasterisation, LiDAR checks and
-normalisation, the model step, the score and the alarm filter. The target (issue 6) is a full ROAR
+normalisation, the model step, the score and the alarm filter. The target is a full ROAR
 step under 1.1x a bare PAAD forward (model.step on ready tensors), i.e. pre-processing nearly free.
 Cells run in interleaved rounds so that drift in the machine's speed falls on all cells alike.
 

@@ -2,7 +2,7 @@
 
     python experiments/benchmarks/bench_simulate.py [--preset paper] [--format paad] [--jobs 2]
 
-Target (issue 3): the paper preset in at most 5 minutes on 2 cores, at least ~120 frames/s.
+Target: the paper preset in at most 5 minutes on 2 cores, at least ~120 frames/s.
 Frames are the autonomous frames written (the samples); a bag also holds the manual steps, which
 are rendered too. CPU seconds per frame are printed as well: unlike wall time they do not change
 when other work shares the machine.

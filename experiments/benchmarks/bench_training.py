@@ -6,7 +6,7 @@
 `throughput` times training steps (data loading, forward, backward, optimiser) on the same windows
 and model, once computing the frozen ResNet-18 trunk every step (the reference implementation's
 loop) and once reading its cached outputs. Without --episodes it simulates and converts the `demo`
-preset first (not timed; neither is building the cache). Target (issue 5): >= 300 frames/s with
+preset first (not timed; neither is building the cache). Target: >= 300 frames/s with
 the cache, 20x the online path.
 
 `memory` indexes a folder of episodes (e.g. the `paper` preset's), then runs training batches on

@@ -10,8 +10,8 @@ from roar_lab.models import MODELS, count_parameters
 from .conftest import make_model
 
 EXPECTED = {
-    ("roar", ()): 11_923_365,  # facts.md / paper Table II (11.92 M)
-    ("paad", ()): 11_910_947,  # facts.md / paper Table II (11.91 M)
+    ("roar", ()): 11_923_365,  # paper Table II (11.92 M)
+    ("paad", ()): 11_910_947,  # paper Table II (11.91 M)
     ("roar", (("ablation", "no_state"),)): 11_923_365,
     ("roar", (("ablation", "no_occlusion"),)): 11_919_139,  # no occlusion heads
     ("roar", (("ablation", "fixed_occlusion"),)): 11_919_139,

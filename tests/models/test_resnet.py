@@ -38,7 +38,7 @@ def torchvision_state_dict() -> dict:
 
 
 def test_trunk_parameter_count():
-    assert count_parameters(ResNet18Trunk()) == 11_176_512  # facts.md
+    assert count_parameters(ResNet18Trunk()) == 11_176_512  # PAAD reference
 
 
 def test_loads_torchvision_layout():

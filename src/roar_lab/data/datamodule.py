@@ -30,7 +30,7 @@ class DataSettings:
     val_fraction: float = 0.15
     normal_per_anomalous: float = 1.0
     flip_anomalous: bool = True
-    colour_jitter_p: float = 0.5  # facts.md; only on the online path (no feature cache)
+    colour_jitter_p: float = 0.5  # PAAD reference; only on the online path (no feature cache)
     feature_cache: bool = True
     batch_size: int = 16
     eval_chunk_length: int = 64

@@ -39,7 +39,7 @@ TOPIC_OCCLUSION = "/labels/occlusion"
 TOPIC_TRUTH = "/truth"
 REQUIRED_TOPICS = (TOPIC_CAMERA, TOPIC_LIDAR, TOPIC_PATH, TOPIC_FAILURE, TOPIC_OCCLUSION)
 
-# Hokuyo UST-10LX: 270 degrees in 0.25 degree steps, centre beam (540) straight ahead (facts.md).
+# Hokuyo UST-10LX: 270 degrees in 0.25 degree steps, centre beam (540) straight ahead (PAAD data).
 LIDAR_BEAMS = 1081
 LIDAR_START_ANGLE_RAD = -0.75 * math.pi
 LIDAR_END_ANGLE_RAD = 0.75 * math.pi

@@ -34,7 +34,7 @@ from roar_lab.detect.scoring import DISCOUNT, AlarmConfig, AlarmFilter, discount
 from roar_lab.label.rules import OcclusionThresholds
 from roar_lab.models.interface import StepInputs, StepModel
 
-AUTONOMOUS = 2  # fpn_msgs/Terrabot drive_mode: 2 = autonomous, 1 = manual (facts.md)
+AUTONOMOUS = 2  # fpn_msgs/Terrabot drive_mode: 2 = autonomous, 1 = manual (PAAD reference)
 ON_STALE = ("raise", "degrade")
 INPUT_NAMES = ("camera", "scan", "path")
 
@@ -67,7 +67,7 @@ class DetectorConfig:
     staleness: StalenessConfig = field(default_factory=StalenessConfig)
     occlusion: OcclusionThresholds = field(default_factory=OcclusionThresholds)
     discount: float = DISCOUNT
-    lidar_beams: int = 1081  # Hokuyo UST-10LX (facts.md)
+    lidar_beams: int = 1081  # Hokuyo UST-10LX (PAAD reference)
     autonomous_mode: int = AUTONOMOUS
 
     def __post_init__(self):

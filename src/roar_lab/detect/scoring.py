@@ -1,4 +1,4 @@
-"""The failure score of one step and the alarm filter over successive scores (facts.md, "Real-time use").
+"""The failure score of one step and the alarm filter over successive scores (the PAAD ROS node).
 
 Score: sum_k w_k p_k with w_k = alpha * gamma^k and alpha = (1 - gamma) / (1 - gamma^T), so the
 weights sum to 1 and the score stays in [0, 1]. Alarm: raised when at least k of the last n scores

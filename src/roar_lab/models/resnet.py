@@ -11,7 +11,7 @@ from pathlib import Path
 import torch
 from torch import Tensor, nn
 
-CAMERA_IMAGE_SHAPE = (3, 240, 320)  # facts.md: 320 x 240 RGB camera
+CAMERA_IMAGE_SHAPE = (3, 240, 320)  # PAAD reference: 320 x 240 RGB camera
 CAMERA_FEATURE_SHAPE = (64, 4, 5)
 
 # nn.Sequential(*list(resnet18.children())[:-2]) in the reference VisionNavNet numbers its children;
