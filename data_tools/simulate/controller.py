@@ -29,9 +29,10 @@ OBSTACLE_LOOKAHEAD_M = 2.5
 OBSTACLE_CORRIDOR_M = 0.24  # in-lane points within this of the centre line can be obstacles
 SOLID_CELL_POINTS = 4  # returns in a 10 cm cell that make it solid
 MIN_OBSTACLE_WIDTH_M = 0.06
-# A rock or a box returns its front face; a weed clump returns stems all through its depth. The
-# controller drives into vegetation (most of it gives way; dense patches do not).
-VEGETATION_DEPTH_M = 0.12
+# A rock or a box returns a smooth front face; a weed clump returns stems all through its depth,
+# so the range jumps from beam to beam. The controller drives into vegetation (most of it gives
+# way; dense patches do not).
+VEGETATION_ROUGHNESS_M = 0.04
 PASSING_MARGIN_M = 0.06
 PASSING_SPEED_M_S = 0.45
 BLOCKED_SPEED_M_S = 0.25
@@ -139,8 +140,8 @@ class Controller:
 
         Leaves in the scan plane give scattered returns or a short dense patch a few centimetres
         wide; a rock, a box or a weed clump fills cells of 10 cm with several returns each, over
-        a width of at least MIN_OBSTACLE_WIDTH_M, and a weed clump also deep into it (it is
-        driven into, not avoided).
+        a width of at least MIN_OBSTACLE_WIDTH_M; a weed clump's ranges jump from beam to beam
+        (it is driven into, not avoided).
         """
         sel = (along > 0.05) & (along < OBSTACLE_LOOKAHEAD_M) & \
             (np.abs(lateral) < OBSTACLE_CORRIDOR_M)
@@ -158,7 +159,7 @@ class Controller:
             near = band == b
             if np.ptp(w[near]) < MIN_OBSTACLE_WIDTH_M:
                 continue
-            if np.ptp(u[near]) >= VEGETATION_DEPTH_M:  # returns deep inside: weeds, push on
+            if _rough(u[near], w[near]) >= VEGETATION_ROUGHNESS_M:  # weeds: push on
                 continue
             return Obstacle(float(u[near].min()), float(w[near].min()), float(w[near].max()))
         return None
@@ -202,3 +203,10 @@ class Controller:
         x = c * poses[:, 0] + s * poses[:, 1]
         y = -s * poses[:, 0] + c * poses[:, 1]
         return np.stack([x, y, poses[:, 2] - self.heading], axis=1)
+
+
+def _rough(along: np.ndarray, lateral: np.ndarray) -> float:
+    """Median change of range between neighbouring returns (in beam order)."""
+    if along.size < 3:
+        return 0.0
+    return float(np.median(np.abs(np.diff(np.hypot(along, lateral)))))
