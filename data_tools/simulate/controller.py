@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .lidar import BEAM_ANGLES
+from .lidar import ANGLE_INCREMENT, BEAM_ANGLES
 from .presets import LOG_RATE_HZ, REFERENCE_SPEED_M_S
 from .robot import BODY_HALF_WIDTH_M, LIDAR_X_M
 from .world import LANE_HALF_WIDTH_M
@@ -29,10 +29,9 @@ OBSTACLE_LOOKAHEAD_M = 2.5
 OBSTACLE_CORRIDOR_M = 0.24  # in-lane points within this of the centre line can be obstacles
 SOLID_CELL_POINTS = 4  # returns in a 10 cm cell that make it solid
 MIN_OBSTACLE_WIDTH_M = 0.06
-# A rock or a box returns a smooth front face; a weed clump returns stems all through its depth,
-# so the range jumps from beam to beam. The controller drives into vegetation (most of it gives
-# way; dense patches do not).
-VEGETATION_ROUGHNESS_M = 0.04
+# Beams that pass through a cluster (to stems behind, or nothing): vegetation beyond this share.
+# The controller drives into vegetation (most of it gives way; dense patches do not).
+VEGETATION_POROSITY = 0.08
 PASSING_MARGIN_M = 0.06
 PASSING_SPEED_M_S = 0.45
 BLOCKED_SPEED_M_S = 0.25
@@ -140,14 +139,15 @@ class Controller:
 
         Leaves in the scan plane give scattered returns or a short dense patch a few centimetres
         wide; a rock, a box or a weed clump fills cells of 10 cm with several returns each, over
-        a width of at least MIN_OBSTACLE_WIDTH_M; a weed clump's ranges jump from beam to beam
-        (it is driven into, not avoided).
+        a width of at least MIN_OBSTACLE_WIDTH_M. A rock or a box stops every beam across it; a
+        weed clump lets many through to what lies behind: it is vegetation, driven into rather
+        than avoided (a dense patch may look solid).
         """
         sel = (along > 0.05) & (along < OBSTACLE_LOOKAHEAD_M) & \
             (np.abs(lateral) < OBSTACLE_CORRIDOR_M)
         if sel.sum() < SOLID_CELL_POINTS:
             return None
-        u, w = along[sel], lateral[sel]
+        u, w = all_u, all_w = along[sel], lateral[sel]
         cell = np.floor(u / 0.1).astype(int) * 16 + np.floor((w + 0.4) / 0.1).astype(int)
         _, inverse, counts = np.unique(cell, return_inverse=True, return_counts=True)
         solid = counts[inverse] >= SOLID_CELL_POINTS
@@ -159,10 +159,19 @@ class Controller:
             near = band == b
             if np.ptp(w[near]) < MIN_OBSTACLE_WIDTH_M:
                 continue
-            if _rough(u[near], w[near]) >= VEGETATION_ROUGHNESS_M:  # weeds: push on
-                continue
-            return Obstacle(float(u[near].min()), float(w[near].min()), float(w[near].max()))
+            found = Obstacle(float(u[near].min()), float(w[near].min()), float(w[near].max()))
+            inside = (all_u >= found.along) & (all_u < found.along + 0.3) \
+                & (all_w >= found.low) & (all_w <= found.high)
+            if self._porosity(all_u[inside], all_w[inside]) >= VEGETATION_POROSITY:
+                continue  # weeds: push on
+            return found
         return None
+
+    def _porosity(self, along: np.ndarray, lateral: np.ndarray) -> float:
+        """Share of the beams across a cluster that do not return from it (about 0 if solid)."""
+        bearing = np.arctan2(lateral - self.offset, along)
+        beams = np.ptp(bearing) / ANGLE_INCREMENT + 1.0
+        return float(1.0 - along.size / beams)
 
     def _plan(self, obstacle: Obstacle | None) -> Command:
         """Pass the obstacle, or creep on when the lane is blocked (hoping to push through);
@@ -204,9 +213,3 @@ class Controller:
         y = -s * poses[:, 0] + c * poses[:, 1]
         return np.stack([x, y, poses[:, 2] - self.heading], axis=1)
 
-
-def _rough(along: np.ndarray, lateral: np.ndarray) -> float:
-    """Median change of range between neighbouring returns (in beam order)."""
-    if along.size < 3:
-        return 0.0
-    return float(np.median(np.abs(np.diff(np.hypot(along, lateral)))))

@@ -21,7 +21,7 @@ from .lidar import BEAM_ANGLES, RANGE_MIN_M
 from .robot import CAMERA_HEIGHT_M, LIDAR_HEIGHT_M
 
 OCCLUSION_CAUSES = ("hanging_leaf", "canopy_contact", "weeds", "mud")  # module docstring
-START_RATE = {"camera": 0.012, "lidar": 0.012, "both": 0.03}  # hanging leaves, per frame
+START_RATE = {"camera": 0.012, "lidar": 0.012, "both": 0.035}  # hanging leaves, per frame
 SHORT_DURATIONS = (1, 2, 3)
 SHORT_WEIGHTS = (0.6, 0.3, 0.1)
 LONG_FRACTION = 0.03  # events lasting 4-8 frames

@@ -43,14 +43,14 @@ HAZARDS = (
     HazardKind("debris", 0.5, (0.08, 0.17), (0.18, 0.40), True, (0.0, 0.0), 0.26),
     HazardKind("pebble", 4.0, (0.03, 0.07), (0.02, 0.06), False, (0.0, 0.05), 0.30),
     HazardKind("fallen_stalk", 3.0, (0.30, 0.55), (0.03, 0.05), False, (0.05, 0.15), 0.10),
-    # Sparse clumps slow the robot down; dense patches fill the lane and get it stuck.
+    # Sparse clumps slow the robot down; dense patches (twice the stems) fill the lane and hold it.
     HazardKind("weeds", 3.0, (0.10, 0.24), (0.15, 0.55), False, (0.15, 0.5), 0.30),
     HazardKind("dense_weeds", 1.1, (0.28, 0.45), (0.35, 0.70), False, (0.96, 0.995), 0.08),
     HazardKind("mud", 2.2, (0.30, 0.90), (0.0, 0.0), False, (0.20, 0.55), 0.15),
 )
 # Mud is shallow (it slows the robot: kind.drag) or deep (it holds it fast).
 MUD_DEEP_FRACTION, MUD_DEEP_DRAG = 0.15, (0.95, 1.0)
-WEED_STEMS = {"weeds": 1, "dense_weeds": 3}  # stems and blades per clump, relative
+WEED_STEMS = {"weeds": 1, "dense_weeds": 2}  # stems and blades per clump, relative
 WEED_KINDS = tuple(WEED_STEMS)
 # Lodged stretches: after wind, the plants of one row lean far into the lane. The controller's
 # row fit follows the leaning stalks and reads that row line closer than it is, so the robot is
