@@ -21,7 +21,7 @@ from .lidar import BEAM_ANGLES, RANGE_MIN_M
 from .robot import CAMERA_HEIGHT_M, LIDAR_HEIGHT_M
 
 OCCLUSION_CAUSES = ("hanging_leaf", "canopy_contact", "weeds", "mud")  # module docstring
-START_RATE = {"camera": 0.012, "lidar": 0.012, "both": 0.035}  # hanging leaves, per frame
+START_RATE = {"camera": 0.012, "lidar": 0.012, "both": 0.045}  # hanging leaves, per frame
 SHORT_DURATIONS = (1, 2, 3)
 SHORT_WEIGHTS = (0.6, 0.3, 0.1)
 LONG_FRACTION = 0.03  # events lasting 4-8 frames
@@ -216,12 +216,12 @@ class OcclusionEvents:
         rng = self.rng
         centre_span = np.radians(107.5)  # half of the centre 215 degrees the labeller looks at
         coverage = rng.uniform(0.35, 0.6) if rng.random() < PARTIAL_LIDAR_FRACTION \
-            else rng.uniform(0.75, 1.25)
+            else rng.uniform(1.0, 1.26)  # up to the whole 270-degree window
         self.lidar = LidarCover(
             cause=cause,
             centre=rng.normal(0.0, np.radians(12)),
             half_span=coverage * centre_span,
             distance=rng.uniform(0.03, 0.16),
-            holes=rng.uniform(0.01, 0.05),
+            holes=rng.uniform(0.0, 0.03),
         )
         self.lidar_left = duration

@@ -61,7 +61,7 @@ PRESETS: dict[str, Preset] = {
             "a few hundred frames for tests and CI (denser hazards so that a few failures occur)",
             (
                 # Three times the hazards; with a handful of failures per split a seed lands
-                # anywhere between about 5 and 30 % anomalous (seed 0: 9 % train, 27 % test).
+                # anywhere between about 5 and 40 % anomalous (seed 0: 9 % train, 36 % test).
                 SplitSpec("train", fields=1, rows_per_field=2, frames=220, anomaly_fraction=0.18,
                           hazard_scale=3.0, frames_per_metre=2.5),
                 SplitSpec("test", fields=1, rows_per_field=1, frames=110, anomaly_fraction=0.18,
