@@ -58,8 +58,8 @@ WEED_KINDS = tuple(WEED_STEMS)
 LODGING_PER_100M = 2.6  # at hazard_scale 1
 LODGING_LENGTH_M = (6.0, 12.0)
 LODGING_LEAN_RAD = (0.35, 0.6)  # 20-35 degrees into the lane
-# How far the row fit is pulled at full strength: mostly a little (the robot passes close to
-# the other row), often too far (it drives into it).
+# How far the row fit is pulled at full strength: a little (the robot passes off-centre) or,
+# for LODGING_STRONG_FRACTION of the stretches, too far (it drives into the other row).
 LODGING_PULL_M = {"weak": (0.0, 0.06), "strong": (0.4, 0.55)}
 LODGING_STRONG_FRACTION = 0.55
 LODGING_RAMP_M = (2.0, 3.5)  # distance over which the pull builds up (a steady drift)

@@ -50,7 +50,6 @@ class EpisodeFeatures:
     features: np.ndarray  # (frames, FEATURE_NAMES)
     failure: np.ndarray  # (frames, horizon)
     total_occlusion: np.ndarray  # (frames,) both occlusion labels set
-    name: str = ""
 
 
 def lidar_features(ranges_m: np.ndarray, start_angle_rad: float, end_angle_rad: float) -> list:
@@ -177,7 +176,7 @@ def episode_features(path: str | Path) -> EpisodeFeatures:
     if not rows:
         raise ValueError(f"{path}: episode has no frames")
     return EpisodeFeatures(np.array(rows, dtype=np.float64), np.stack(failure).astype(np.uint8),
-                           np.array(total, dtype=bool), Path(path).stem)
+                           np.array(total, dtype=bool))
 
 
 def with_history(features: np.ndarray, lags=HISTORY_LAGS) -> np.ndarray:
