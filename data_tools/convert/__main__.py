@@ -1,8 +1,10 @@
 """python -m data_tools.convert --format {rosbag1,paad} --out DIR INPUTS... : raw logs -> episodes.
 
 Each input (a bag, a PAAD CSV, or a folder searched for them) becomes one or more labelled MCAP
-episodes in DIR. Inputs converted before are skipped unless --overwrite; one bad input is reported
-at the end and does not stop the others (the exit status is then 1).
+episodes in DIR, named after the input's path below the inputs' common folder; an input's episodes
+appear together or not at all. Inputs converted before with the same settings are skipped unless
+--overwrite. An input that fails, or yields no episode, is reported at the end and does not stop
+the others (the exit status is then 1). docs/raw_logs.md lists what each kind of bad input gets.
 """
 
 from __future__ import annotations
@@ -11,14 +13,17 @@ import argparse
 import sys
 from pathlib import Path
 
-from data_tools.convert.common import ConvertSettings, SourceJob, SourceReport
+from data_tools.convert.common import ConvertSettings, SourceReport
 from data_tools.convert.paad import PaadConverter
+from data_tools.convert.publish import (SourceJob, episode_prefixes, name_clashes,
+                                        remove_stale_staging)
 from data_tools.convert.rosbag1 import BagConverter
 from data_tools.ros_types import DEFAULT_TOPICS
+from roar_lab.argtypes import non_negative_float, positive_float, positive_int
+from roar_lab.atomic import remove_stale_temporaries
 from roar_lab.batch import run_batch
-from roar_lab.data.episode import remove_stale_temporaries
 from roar_lab.label.labeller import add_threshold_arguments, thresholds_from_args
-from roar_lab.label.overrides import read_overrides
+from roar_lab.label.overrides import override_problems, read_overrides
 
 CONVERTERS = {"rosbag1": (BagConverter, "*.bag"), "paad": (PaadConverter, "labeled_data_*.csv")}
 
@@ -47,23 +52,27 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                         help="topic map, e.g. image=/cam/compressed,scan=/scan (rosbag1)")
     parser.add_argument("--images", type=Path, default=None,
                         help="PAAD image folder (default: the one images* folder beside the CSV)")
-    parser.add_argument("--rate-hz", type=float, default=3.0, help="frame rate (default 3)")
-    parser.add_argument("--staleness-s", type=float, default=0.5,
+    parser.add_argument("--rate-hz", type=positive_float, default=3.0,
+                        help="frame rate (default 3)")
+    parser.add_argument("--staleness-s", type=non_negative_float, default=0.5,
                         help="drop a frame whose inputs are older than this (default 0.5 s)")
-    parser.add_argument("--horizon", type=int, default=10, help="failure horizon T (default 10)")
+    parser.add_argument("--horizon", type=positive_int, default=10,
+                        help="failure horizon T (default 10)")
     parser.add_argument("--robot", default="terrasentia", help="robot name for the metadata")
     parser.add_argument("--compression", default="zstd", choices=["zstd", "lz4", "none"])
     parser.add_argument("--overrides", type=Path, default=None, help="manual occlusion overrides")
-    parser.add_argument("--workers", type=int, default=2, help="processes (default 2)")
+    parser.add_argument("--workers", type=positive_int, default=2, help="processes (default 2)")
     add_threshold_arguments(parser)
     return parser.parse_args(argv)
 
 
 def find_inputs(inputs: list[Path], pattern: str) -> list[Path]:
-    found: list[Path] = []
+    """The files named and those matching `pattern` in the folders, each file once."""
+    found: dict[Path, Path] = {}
     for path in inputs:
-        found.extend(sorted(path.rglob(pattern)) if path.is_dir() else [path])
-    return found
+        for source in sorted(path.rglob(pattern)) if path.is_dir() else [path]:
+            found.setdefault(source.resolve(), source)
+    return list(found.values())
 
 
 def print_summary(results: list[tuple[Path, SourceReport]], errors: list[tuple[Path, str]]) -> None:
@@ -74,6 +83,8 @@ def print_summary(results: list[tuple[Path, SourceReport]], errors: list[tuple[P
             dropped[reason] = dropped.get(reason, 0) + count
         for warning in report.warnings:
             print(f"warning: {warning}", file=sys.stderr)
+        for kind, count in report.unshown_warnings().items():
+            print(f"warning: {report.source}: {count} more '{kind}' warnings", file=sys.stderr)
     print(f"inputs: {len(results) + len(errors)} (converted {sum(not r.skipped for r in reports)}, "
           f"skipped as done {sum(r.skipped for r in reports)}, failed {len(errors)})")
     print(f"episodes: {sum(len(r.episodes) for r in reports)}  frames: "
@@ -94,16 +105,24 @@ def main(argv: list[str] | None = None) -> int:
         overrides=read_overrides(args.overrides) if args.overrides else [],
         overrides_file=str(args.overrides) if args.overrides else None)
     args.out.mkdir(parents=True, exist_ok=True)
-    for tmp in remove_stale_temporaries(args.out):
-        print(f"removed {tmp.name}, left by an interrupted run", file=sys.stderr)
+    for left in remove_stale_temporaries(args.out) + remove_stale_staging(args.out):
+        print(f"removed {left.name}, left by an interrupted run", file=sys.stderr)
     sources = find_inputs(args.inputs, pattern)
     if not sources:
         print(f"no inputs matching {pattern} in {', '.join(map(str, args.inputs))}",
               file=sys.stderr)
         return 1
-    outcome = run_batch(SourceJob(converter_class(settings), settings), sources,
+    prefixes = episode_prefixes(sources)
+    clashes = name_clashes(prefixes)
+    job = SourceJob(converter_class(settings), settings, prefixes)
+    outcome = run_batch(job, [source for source in sources if source not in clashes],
                         workers=args.workers, description=f"converting {args.format}")
+    outcome.errors.extend(clashes.items())
     print_summary(outcome.results, outcome.errors)
+    frames = {Path(name).stem: count for _, report in outcome.results
+              for name, count in report.episode_frames.items()}
+    for problem in override_problems(settings.overrides, frames, settings.overrides_file):
+        print(f"warning: {problem}", file=sys.stderr)
     return 1 if outcome.errors else 0
 
 

@@ -1,5 +1,5 @@
-"""What both converters share: failure labels, draft episodes, labelling and atomic writing,
-re-run bookkeeping and the batch summary."""
+"""What both converters share: settings, checks of each frame's data, failure labels, draft
+episodes, labelling and writing, ground-truth sidecars."""
 
 from __future__ import annotations
 
@@ -11,9 +11,9 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
+import cv2
 import numpy as np
 
-from roar_lab.atomic import write_text_atomic
 from roar_lab.data.episode import (EpisodeMetadata, EpisodeWriter, Frame, TRUTH_FIELDS,
                                    TRUTH_TEXT_FIELDS,
                                    LIDAR_END_ANGLE_RAD, LIDAR_START_ANGLE_RAD)
@@ -23,6 +23,8 @@ from roar_lab.label.rules import OcclusionThresholds
 
 TRUTH_FLAGS = ("camera_occluded", "lidar_occluded")
 TRUTH_OPTIONAL = ("failure_mechanism", "camera_occlusion_cause", "lidar_occlusion_cause")
+WARNINGS_KEPT_PER_KIND = 5  # per input; the rest are counted
+JPEG_START, JPEG_END = b"\xff\xd8", b"\xff\xd9"
 
 
 @dataclass
@@ -47,7 +49,14 @@ class ConvertSettings:
         """The settings as written into the episode metadata."""
         return {"name": converter, "rate_hz": self.rate_hz, "staleness_s": self.staleness_s,
                 "topics": self.topics, "compression": self.compression,
-                "images_dir": str(self.images_dir) if self.images_dir else None}
+                "images_dir": str(self.images_dir.resolve()) if self.images_dir else None}
+
+    def identity(self) -> dict[str, Any]:
+        """Every setting that changes what an input converts to (kept in its done-marker)."""
+        overrides = hashlib.sha1(json.dumps([asdict(o) for o in self.overrides]).encode())
+        return {**self.recorded("any"), "split": self.split, "horizon": self.horizon,
+                "robot": self.robot, "thresholds": self.thresholds.as_dict(),
+                "overrides": overrides.hexdigest()[:12]}
 
 
 @dataclass
@@ -80,17 +89,36 @@ class SourceReport:
     """What converting one input produced."""
 
     source: str
-    episodes: list[str] = field(default_factory=list)
+    episodes: list[str] = field(default_factory=list)  # file names
+    episode_frames: dict[str, int] = field(default_factory=dict)  # per file name
     frames: int = 0
     dropped_frames: int = 0
     dropped_reasons: dict[str, int] = field(default_factory=dict)
     failures: int = 0
     skipped: bool = False
     warnings: list[str] = field(default_factory=list)
+    warning_counts: dict[str, int] = field(default_factory=dict)  # per kind, kept or not
+
+    def add_episode(self, path: Path, frames: int, ends_in_failure: bool) -> None:
+        self.episodes.append(path.name)
+        self.episode_frames[path.name] = frames
+        self.frames += frames
+        self.failures += int(ends_in_failure)
 
     def drop(self, reason: str, count: int = 1) -> None:
         self.dropped_frames += count
         self.dropped_reasons[reason] = self.dropped_reasons.get(reason, 0) + count
+
+    def warn(self, kind: str, message: str) -> None:
+        """Count a warning of this kind; keep the text of the first WARNINGS_KEPT_PER_KIND."""
+        self.warning_counts[kind] = self.warning_counts.get(kind, 0) + 1
+        if self.warning_counts[kind] <= WARNINGS_KEPT_PER_KIND:
+            self.warnings.append(message)
+
+    def unshown_warnings(self) -> dict[str, int]:
+        """Kinds whose warnings were counted beyond the ones kept, with how many."""
+        return {kind: count - WARNINGS_KEPT_PER_KIND for kind, count in
+                self.warning_counts.items() if count > WARNINGS_KEPT_PER_KIND}
 
 
 def failure_labels(frame_count: int, failure_index: int | None, horizon: int) -> np.ndarray:
@@ -102,8 +130,30 @@ def failure_labels(frame_count: int, failure_index: int | None, horizon: int) ->
     return labels
 
 
-def write_draft(draft: DraftEpisode, settings: ConvertSettings, converter: str) -> Path:
-    """Label occlusion on the way and write the episode atomically."""
+def check_jpeg(data: bytes) -> None:
+    """Raise ValueError saying why `data` is not a whole, decodable JPEG image."""
+    if not data:
+        raise ValueError("empty image")
+    if data[:2] != JPEG_START:
+        raise ValueError("not a JPEG image (no start-of-image marker)")
+    if JPEG_END not in data[-64:]:
+        raise ValueError("truncated JPEG image (no end-of-image marker)")
+    if cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_REDUCED_GRAYSCALE_8) is None:
+        raise ValueError("JPEG image does not decode")
+
+
+def check_path(path_xy: np.ndarray) -> None:
+    """Raise ValueError when a planned path has no pose or a non-finite one."""
+    if len(path_xy) == 0:
+        raise ValueError("planned path has no poses")
+    if not np.isfinite(path_xy).all():
+        raise ValueError(f"planned path has {int((~np.isfinite(path_xy)).any(axis=-1).sum())} "
+                         f"poses that are NaN or infinite")
+
+
+def write_draft(draft: DraftEpisode, settings: ConvertSettings, converter: str,
+                folder: Path) -> Path:
+    """Label occlusion on the way and write the episode atomically into `folder`."""
     ranges = np.stack([frame.lidar_ranges_m for frame in draft.frames])
     labels, labeller = label_sequence([frame.jpeg for frame in draft.frames], ranges, draft.name,
                                       settings.thresholds, settings.overrides,
@@ -113,75 +163,11 @@ def write_draft(draft: DraftEpisode, settings: ConvertSettings, converter: str) 
                                horizon=settings.horizon, labeller=labeller,
                                converter=settings.recorded(converter),
                                ends_in_failure=draft.ends_in_failure, extra=draft.extra)
-    path = settings.out_dir / f"{draft.name}.mcap"
+    path = folder / f"{draft.name}.mcap"
     with EpisodeWriter(path, metadata, compression=settings.compression) as writer:
         for draft_frame, label in zip(draft.frames, labels):
             writer.add_frame(Frame(**vars(draft_frame), occlusion=label))
     return path
-
-
-# ---- re-runs: a manifest per finished source --------------------------------------------------
-
-def _manifest_path(source: Path, settings: ConvertSettings) -> Path:
-    key = hashlib.sha1(str(source.resolve()).encode()).hexdigest()[:10]
-    return settings.out_dir / ".manifests" / f"{source.stem}-{key}.json"
-
-
-def _source_fingerprint(source: Path) -> dict[str, Any]:
-    stat = source.stat()
-    return {"source": str(source.resolve()), "size": stat.st_size, "mtime_ns": stat.st_mtime_ns}
-
-
-def finished_report(source: Path, settings: ConvertSettings) -> SourceReport | None:
-    """The earlier report when this source was fully converted before and nothing changed."""
-    manifest = _manifest_path(source, settings)
-    if settings.overwrite or not manifest.exists():
-        return None
-    record = json.loads(manifest.read_text())
-    if record.get("fingerprint") != _source_fingerprint(source):
-        return None
-    if not all((settings.out_dir / name).exists() for name in record["report"]["episodes"]):
-        return None
-    report = SourceReport(**record["report"])
-    report.skipped = True
-    return report
-
-
-def remove_superseded(source: Path, settings: ConvertSettings, report: SourceReport) -> list[str]:
-    """Delete episodes an earlier conversion of this source wrote that this one did not."""
-    manifest = _manifest_path(source, settings)
-    if not manifest.exists():
-        return []
-    earlier = json.loads(manifest.read_text())["report"]["episodes"]
-    stale = [name for name in earlier if name not in set(report.episodes)]
-    for name in stale:
-        (settings.out_dir / name).unlink(missing_ok=True)
-    return stale
-
-
-def mark_finished(source: Path, settings: ConvertSettings, report: SourceReport) -> None:
-    manifest = _manifest_path(source, settings)
-    write_text_atomic(manifest, json.dumps({"fingerprint": _source_fingerprint(source),
-                                            "report": asdict(report)}, indent=1))
-
-
-class SourceJob:
-    """Convert one input unless it was finished before; remember it as finished (picklable)."""
-
-    def __init__(self, converter, settings: ConvertSettings):
-        self.converter, self.settings = converter, settings
-
-    def __call__(self, source: Path) -> SourceReport:
-        if not source.exists():
-            raise FileNotFoundError(f"{source}: no such file")
-        report = finished_report(source, self.settings)
-        if report is None:
-            report = self.converter(source)
-            for name in remove_superseded(source, self.settings, report):
-                report.warnings.append(f"{source}: removed {name}, which this conversion no "
-                                       f"longer produces")
-            mark_finished(source, self.settings, report)
-        return report
 
 
 # ---- ground-truth sidecars (docs/raw_logs.md) ---------------------------------------------------

@@ -4,6 +4,9 @@ Each frame (every 1/rate seconds of an autonomous segment, on the bag's receive-
 the latest image, scan and plan at or before its time; a frame whose inputs are missing or older
 than the staleness bound is dropped and counted. A segment runs while `drive_mode` is 2; a switch
 to manual (1) is a failure at that time, and the episode ends with the last frame before it.
+A message that cannot be used (an image that does not decode, a scan of the wrong size, a plan
+with no or non-finite poses) is skipped with a warning: its frame takes the message before, within
+the staleness bound, or is dropped.
 """
 
 from __future__ import annotations
@@ -17,8 +20,8 @@ import numpy as np
 from rosbags.highlevel import AnyReader
 
 from data_tools.convert.common import (ConvertSettings, DraftEpisode, DraftFrame, SourceReport,
-                                       failure_labels, read_meta_sidecar, read_truth_csv,
-                                       truth_row, write_draft)
+                                       check_jpeg, check_path, failure_labels, read_meta_sidecar,
+                                       read_truth_csv, truth_row, write_draft)
 from data_tools.ros_types import (DEFAULT_TOPICS, DRIVE_MODE_AUTONOMOUS, DRIVE_MODE_MANUAL,
                                   terrasentia_typestore)
 from roar_lab.data.episode import LIDAR_BEAMS
@@ -44,14 +47,15 @@ class BagConverter:
         self.period_ns = int(round(1e9 / settings.rate_hz))
         self.staleness_ns = int(settings.staleness_s * 1e9)
 
-    def __call__(self, bag_path: Path) -> SourceReport:
+    def __call__(self, bag_path: Path, prefix: str, folder: Path) -> SourceReport:
+        """Convert one bag into episodes `PREFIX_NNN.mcap` in `folder`."""
         bag_path = Path(bag_path)
         report = SourceReport(source=str(bag_path))
         meta = read_meta_sidecar(bag_path.with_suffix(".meta.json"))
         split = self.settings.split or meta.get("split", "unknown")
         truth_file = bag_path.with_suffix(".truth.csv")
         truth = read_truth_csv(truth_file, "stamp_ns") if truth_file.exists() else None
-        run = _BagRun(self, bag_path, report, split, meta, truth)
+        run = _BagRun(self, bag_path, report, split, meta, truth, prefix, folder)
         run.convert()
         return report
 
@@ -60,12 +64,16 @@ class _BagRun:
     """State of one bag's conversion: latest messages, the open segment, the episodes written."""
 
     def __init__(self, converter: BagConverter, bag_path: Path, report: SourceReport, split: str,
-                 meta: dict[str, Any], truth: dict[str, np.ndarray] | None):
+                 meta: dict[str, Any], truth: dict[str, np.ndarray] | None, prefix: str,
+                 folder: Path):
         self.converter, self.settings = converter, converter.settings
         self.bag_path, self.report, self.split, self.meta, self.truth = (
             bag_path, report, split, meta, truth)
+        self.prefix, self.folder = prefix, folder
         self.latest: dict[str, tuple[int, Any]] = {}
         self.segment: _Segment | None = None
+        self.last_stamp: dict[str, int] = {}
+        self.repeated_stamps: dict[str, int] = {}
 
     def convert(self) -> None:
         typestore = terrasentia_typestore()
@@ -78,6 +86,7 @@ class _BagRun:
                     connections=[c for conns in connections.values() for c in conns]):
                 self._emit_frames_before(time_ns)
                 key = key_of[connection.id]
+                self._count_repeated_stamp(key, time_ns)
                 self._handle(key, time_ns, reader.deserialize(raw, connection.msgtype))
                 counts[key] += 1
                 last_time = time_ns
@@ -88,6 +97,14 @@ class _BagRun:
             if self.segment is not None and last_time is not None:
                 self._emit_frames_before(last_time + 1)
                 self._close_segment(failed=False)
+        for key, repeats in self.repeated_stamps.items():
+            self.report.warn("timestamps", f"{self.bag_path}: {repeats} of {counts[key]} {key} "
+                                           f"messages share the time of the {key} message before")
+
+    def _count_repeated_stamp(self, key: str, time_ns: int) -> None:
+        if self.last_stamp.get(key) == time_ns:
+            self.repeated_stamps[key] = self.repeated_stamps.get(key, 0) + 1
+        self.last_stamp[key] = time_ns
 
     def _connections(self, reader: AnyReader) -> dict[str, list]:
         connections = {}
@@ -106,7 +123,11 @@ class _BagRun:
         try:
             value = _decode_sensor(key, message)
         except ValueError as error:
-            self.report.warnings.append(f"{self.bag_path}: {key} at t={time_ns} ns: {error}")
+            segment = self.segment
+            frame = f"before frame {len(segment.frames)} of the autonomous run from " \
+                f"t={segment.start_ns} ns" if segment else "outside an autonomous run"
+            self.report.warn(f"bad {key}", f"{self.bag_path}: {key} message at t={time_ns} ns "
+                                           f"({frame}) skipped: {error}")
             return
         self.latest[key] = (time_ns, value)
 
@@ -154,21 +175,20 @@ class _BagRun:
     def _close_segment(self, failed: bool) -> None:
         segment, self.segment = self.segment, None
         if not segment.frames:
-            self.report.warnings.append(f"{self.bag_path}: autonomous segment at "
+            self.report.warn("empty run", f"{self.bag_path}: autonomous segment at "
                                         f"t={segment.start_ns} ns has no complete frame")
             return
         failure_index = len(segment.frames) - 1 if failed else None
         labels = failure_labels(len(segment.frames), failure_index, self.settings.horizon)
         for frame, label in zip(segment.frames, labels):
             frame.failure = label
-        name = f"{self.bag_path.stem}_{len(self.report.episodes):03d}"
+        name = f"{self.prefix}_{len(self.report.episodes):03d}"
         extra = {key: value for key, value in self.meta.items() if key != "split"}
         draft = DraftEpisode(name=name, frames=segment.frames, ends_in_failure=failed,
-                             source_files=[str(self.bag_path)], split=self.split, extra=extra)
-        path = write_draft(draft, self.settings, "rosbag1")
-        self.report.episodes.append(path.name)
-        self.report.frames += len(segment.frames)
-        self.report.failures += int(failed)
+                             source_files=[str(self.bag_path.resolve())], split=self.split,
+                             extra=extra)
+        path = write_draft(draft, self.settings, "rosbag1", self.folder)
+        self.report.add_episode(path, len(segment.frames), failed)
 
 
 def _decode_sensor(key: str, message: Any):
@@ -178,6 +198,7 @@ def _decode_sensor(key: str, message: Any):
             raise ValueError("empty image")
         if "jpeg" not in message.format.lower() and "jpg" not in message.format.lower():
             raise ValueError(f"image format {message.format!r} is not JPEG")
+        check_jpeg(data)
         return data
     if key == "scan":
         ranges = np.asarray(message.ranges, dtype=np.float32)
@@ -188,4 +209,6 @@ def _decode_sensor(key: str, message: Any):
     path_xy = np.array([(p.position.x, p.position.y) for p in poses], dtype=np.float32)
     path_yaw = np.array([2.0 * math.atan2(p.orientation.z, p.orientation.w) for p in poses],
                         dtype=np.float32)
-    return path_xy.reshape(-1, 2), path_yaw
+    path_xy = path_xy.reshape(-1, 2)
+    check_path(np.column_stack([path_xy, path_yaw]))
+    return path_xy, path_yaw

@@ -6,6 +6,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from roar_lab.argtypes import positive_int
+
 from .generate import FORMATS, OutputConflict, generate
 from .presets import PRESETS
 
@@ -25,7 +27,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--overwrite", action="store_true",
                         help="replace what an earlier run wrote to OUT (without it, a run with the "
                              "same settings resumes and one with other settings is refused)")
-    parser.add_argument("--jobs", type=int, default=None,
+    parser.add_argument("--jobs", type=positive_int, default=None,
                         help="processes (default: one per CPU core)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     return parser.parse_args(argv)

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from roar_lab.argtypes import non_negative_int, positive_float, positive_int
 from roar_lab.data.episode import EpisodeReader, list_episodes
 from roar_lab.data.preprocess import PreprocessConfig, decode_rgb, normalise_image
 from roar_lab.engine import Module, Trainer, seed_everything
@@ -115,11 +116,11 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="python -m roar_lab.pretrain", description=__doc__)
     parser.add_argument("--episodes", type=Path, required=True)
     parser.add_argument("--out", type=Path, required=True, help="trunk weights file to write")
-    parser.add_argument("--steps", type=int, default=60)
-    parser.add_argument("--batch-size", type=int, default=16)
-    parser.add_argument("--lr", type=float, default=0.0005)
+    parser.add_argument("--steps", type=positive_int, default=60)
+    parser.add_argument("--batch-size", type=positive_int, default=16)
+    parser.add_argument("--lr", type=positive_float, default=0.0005)
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--workers", type=int, default=0)
+    parser.add_argument("--workers", type=non_negative_int, default=0)
     args = parser.parse_args(argv)
     loss = pretrain(args.episodes, args.out, args.steps, args.batch_size, args.lr, args.seed,
                     args.workers)

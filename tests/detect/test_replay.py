@@ -1,10 +1,13 @@
+import io
 import json
+import subprocess
 import sys
 import types
 from collections import Counter
 
 import numpy as np
 import pytest
+import torch
 from mcap.reader import make_reader
 from omegaconf import OmegaConf
 
@@ -92,3 +95,60 @@ def test_cli_replays_with_the_checkpoint_loader(episodes, tmp_path, monkeypatch,
     assert loaded == ["best.ckpt"] and out.exists()
     printed = capsys.readouterr().out
     assert "6 steps over 1 episodes" in printed and "1 alarm onsets" in printed
+
+
+def fake_loader(monkeypatch):
+    def load_model(path):
+        return CountingModel(), OmegaConf.create({"data": {"root": ".", "preprocess": {}}})
+
+    monkeypatch.setitem(sys.modules, "roar_lab.checkpoints",
+                        types.SimpleNamespace(load_model=load_model))
+
+
+def test_cli_fails_when_every_step_is_refused(tmp_path, monkeypatch, capsys):
+    fake_loader(monkeypatch)
+    frames = tiny_frames(4)
+    for frame in frames:
+        frame.lidar_ranges_m = np.full(1081, np.nan, dtype=np.float32)
+    write_tiny_episode(tmp_path / "blind.mcap", frames)
+    assert main([str(tmp_path / "blind.mcap"), "--checkpoint", "best.ckpt",
+                 "--out", str(tmp_path / "out.mcap")]) == 1
+    assert "refused every one of the 4 steps" in capsys.readouterr().err
+
+
+def test_cli_removes_the_temporary_a_killed_run_left(episodes, tmp_path, monkeypatch, capsys):
+    fake_loader(monkeypatch)
+    process = subprocess.Popen([sys.executable, "-c", "pass"])
+    process.wait()
+    stale = tmp_path / f".cli.mcap.{process.pid}.tmp"
+    stale.write_bytes(b"half an output")
+    assert main([str(episodes / "a.mcap"), "--checkpoint", "best.ckpt",
+                 "--out", str(tmp_path / "cli.mcap")]) == 0
+    assert not stale.exists() and f"removed {stale}" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("contents, message", [(b"", "is empty (0 bytes)"),
+                                               (None, "cannot be read as a checkpoint")])
+def test_cli_names_an_unreadable_checkpoint(episodes, tmp_path, capsys, contents, message):
+    checkpoint = tmp_path / "best.ckpt"
+    if contents is None:
+        buffer = io.BytesIO()
+        torch.save({"format": "roar_lab.engine/1", "weights": torch.zeros(1000)}, buffer)
+        contents = buffer.getvalue()[:-700]
+    checkpoint.write_bytes(contents)
+    assert main([str(episodes), "--checkpoint", str(checkpoint),
+                 "--out", str(tmp_path / "x.mcap")]) == 1
+    err = capsys.readouterr().err
+    assert str(checkpoint) in err and message in err
+
+
+@pytest.mark.parametrize("flag, value", [("--alarm-threshold", "nan"),
+                                         ("--alarm-threshold", "1.5"),
+                                         ("--staleness-camera-s", "-1"),
+                                         ("--alarm-window", "x")])
+def test_bad_numeric_flags_are_usage_errors(episodes, tmp_path, capsys, flag, value):
+    with pytest.raises(SystemExit) as raised:
+        main([str(episodes), "--checkpoint", "best.ckpt", "--out", str(tmp_path / "x.mcap"),
+              flag, value])
+    group = flag.split("-")[2]  # the usage error names the flag or its group
+    assert raised.value.code == 2 and f"--{group}" in capsys.readouterr().err

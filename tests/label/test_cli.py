@@ -1,9 +1,12 @@
 import subprocess
 import sys
 
+import pytest
+
 from data_tools.convert.__main__ import main as convert_main
 from rawlogs import BagPlan, write_bag
 from roar_lab.data.episode import EpisodeReader, list_episodes
+from roar_lab.label.__main__ import main as label_main
 
 
 def test_label_cli_relabels_in_place_with_overrides(tmp_path):
@@ -50,3 +53,23 @@ def test_relabelling_with_unchanged_labels_leaves_the_file_alone(tmp_path):
     assert path.stat().st_mtime_ns == stamp and path.read_bytes() == content  # caches stay valid
     subprocess.run(label + ["--lidar-median-m", "0.1"], capture_output=True, check=True)
     assert path.read_bytes() != content  # new thresholds: a new record, the file is rewritten
+
+
+def test_label_cli_warns_of_overrides_that_touch_nothing(tmp_path, capsys):
+    bag = write_bag(tmp_path / "run.bag", BagPlan(duration_s=3))
+    convert_main(["--format", "rosbag1", "--workers", "1", "--out", str(tmp_path / "ep"), str(bag)])
+    overrides = tmp_path / "overrides.csv"
+    overrides.write_text("# by hand\nepisode,start_frame,end_frame,sensor,value\n"
+                         "run_000,0,1,camera,1\nrun_009,0,1,camera,1\nrun_000,2,500,lidar,1\n")
+    capsys.readouterr()
+    assert label_main([str(tmp_path / "ep"), "--overrides", str(overrides), "--workers", "1"]) == 0
+    err = capsys.readouterr().err
+    assert "line 4: no episode named 'run_009'" in err and "line 5: frames" in err
+
+
+@pytest.mark.parametrize("flag, value", [("--workers", "0"), ("--lidar-median-m", "nan"),
+                                         ("--camera-sharpness-max", "-1")])
+def test_label_cli_bad_numeric_flags_are_usage_errors(tmp_path, capsys, flag, value):
+    with pytest.raises(SystemExit) as raised:
+        label_main([str(tmp_path), flag, value])
+    assert raised.value.code == 2 and f"argument {flag}" in capsys.readouterr().err

@@ -10,7 +10,6 @@ import dataclasses
 import io
 import json
 import math
-import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Iterator
@@ -568,27 +567,6 @@ def relabel_episode(
             payloads[TOPIC_OCCLUSION] = occlusion
             writer.copy_frame(log_time, payloads)
     return labels
-
-
-def remove_stale_temporaries(folder: str | Path) -> list[Path]:
-    """Delete temporary episode files left by writers that were killed (their process is gone)."""
-    removed = []
-    for tmp in Path(folder).glob(".*.mcap.*.tmp"):
-        pid = tmp.name.rsplit(".", 2)[-2]
-        if pid.isdigit() and not _process_alive(int(pid)):
-            tmp.unlink(missing_ok=True)
-            removed.append(tmp)
-    return removed
-
-
-def _process_alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
 
 
 def list_episodes(root: str | Path) -> list[Path]:

@@ -53,6 +53,9 @@ class StalenessConfig:
     on_stale: str = "raise"
 
     def __post_init__(self):
+        negative = {name: age for name, age in self.bounds().items() if not age >= 0.0}
+        if negative:
+            raise ValueError(f"staleness bounds must be 0 s or more, got {negative}")
         if self.on_stale not in ON_STALE:
             raise ValueError(f"on_stale must be one of {ON_STALE}, got {self.on_stale!r}")
 

@@ -1,6 +1,6 @@
 """Command-line flags from a settings dataclass: `--PREFIX-FIELD` per field, defaults from the class.
 
-Fields holding numbers and strings become typed flags, tuples of strings comma-separated lists;
+Fields holding numbers and strings become typed flags (floats must be finite), tuples of strings comma-separated lists;
 nested dataclasses are left to their own flags. The dataclass checks the values it is built with.
 """
 
@@ -9,6 +9,8 @@ from __future__ import annotations
 import argparse
 import dataclasses
 from typing import Any, TypeVar
+
+from roar_lab.argtypes import finite_float
 
 Settings = TypeVar("Settings")
 
@@ -31,6 +33,8 @@ def _comma_list(text: str) -> tuple[str, ...]:
 def _flag_type(default: Any):
     if isinstance(default, tuple):
         return _comma_list
+    if isinstance(default, float):
+        return finite_float
     return type(default)
 
 

@@ -52,6 +52,10 @@ class ReplayReport:
     out_path: Path
 
     @property
+    def frames(self) -> int:
+        return sum(episode.frames for episode in self.episodes)
+
+    @property
     def median_latency_s(self) -> float:
         return float(np.median(self.latencies_s)) if len(self.latencies_s) else float("nan")
 

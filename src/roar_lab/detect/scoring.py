@@ -40,6 +40,8 @@ class AlarmConfig:
     window: int = 3
 
     def __post_init__(self):
+        if not 0.0 <= self.threshold <= 1.0:
+            raise ValueError(f"threshold must be a probability in [0, 1], got {self.threshold}")
         if not 1 <= self.min_above <= self.window:
             raise ValueError(f"need 1 <= min_above <= window, got {self.min_above} of {self.window}")
 

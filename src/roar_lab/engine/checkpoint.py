@@ -22,6 +22,7 @@ cannot run code.
 from __future__ import annotations
 
 import io
+import pickle
 from pathlib import Path
 from typing import Any
 
@@ -38,6 +39,10 @@ _PLAIN_TYPES = (str, int, float, bool, type(None), torch.Tensor, torch.dtype, to
 
 class CheckpointMismatchError(ValueError):
     """A checkpoint does not fit the model or configuration it is loaded into."""
+
+
+class UnreadableCheckpointError(ValueError):
+    """A file that should be a checkpoint is empty, truncated or no torch file at all."""
 
 
 def class_path(obj: Any) -> str:
@@ -72,15 +77,18 @@ def write_atomic(data: bytes, path: str | Path) -> None:
     write_bytes_atomic(path, data)
 
 
-def remove_stale_temporaries(directory: str | Path) -> None:
-    """Delete temporary files left in ``directory`` by a killed writer."""
-    for temporary in Path(directory).glob(".*.tmp"):
-        temporary.unlink(missing_ok=True)
-
-
 def load_checkpoint(path: str | Path, map_location: str | torch.device = "cpu") -> dict:
-    """Read a checkpoint with ``torch.load(weights_only=True)``; only this engine's format is accepted."""
-    checkpoint = torch.load(path, map_location=map_location, weights_only=True)
+    """Read a checkpoint with ``torch.load(weights_only=True)``; only this engine's format is accepted.
+
+    An empty, truncated or foreign file raises UnreadableCheckpointError naming the file.
+    """
+    if Path(path).stat().st_size == 0:
+        raise UnreadableCheckpointError(f"{path} is empty (0 bytes): not a checkpoint")
+    try:
+        checkpoint = torch.load(path, map_location=map_location, weights_only=True)
+    except (RuntimeError, OSError, EOFError, ValueError, pickle.UnpicklingError) as error:
+        raise UnreadableCheckpointError(f"{path} cannot be read as a checkpoint (truncated or not "
+                                      f"a torch file): {error}") from error
     if not isinstance(checkpoint, dict) or checkpoint.get("format") != FORMAT:
         raise CheckpointMismatchError(f"{path} is not a {FORMAT} checkpoint")
     return checkpoint

@@ -6,11 +6,12 @@ import argparse
 import sys
 from pathlib import Path
 
+from roar_lab.argtypes import positive_int
 from roar_lab.batch import run_batch
 from roar_lab.data.episode import list_episodes
 from roar_lab.label.labeller import (EpisodeLabeller, OcclusionCounts, add_threshold_arguments,
                                      thresholds_from_args)
-from roar_lab.label.overrides import read_overrides
+from roar_lab.label.overrides import override_problems, read_overrides
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
@@ -18,7 +19,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("episodes", nargs="+", type=Path, help="episode files or folders")
     parser.add_argument("--overrides", type=Path, default=None,
                         help="CSV of manual overrides: episode,start_frame,end_frame,sensor,value")
-    parser.add_argument("--workers", type=int, default=2, help="processes (default 2)")
+    parser.add_argument("--workers", type=positive_int, default=2, help="processes (default 2)")
     add_threshold_arguments(parser)
     return parser.parse_args(argv)
 
@@ -37,6 +38,9 @@ def main(argv: list[str] | None = None) -> int:
     for _, counts in outcome.results:
         total.add(counts)
     print(f"episodes labelled: {len(outcome.results)}  {total.summary()}")
+    frames = {Path(path).stem: counts.frames for path, counts in outcome.results}
+    for problem in override_problems(overrides, frames, args.overrides):
+        print(f"warning: {problem}", file=sys.stderr)
     for path, error in outcome.errors:
         print(f"FAILED {path}: {error}", file=sys.stderr)
     return 1 if outcome.errors else 0

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from roar_lab.argtypes import positive_float
 from roar_lab.data.episode import OcclusionLabel, relabel_episode
 from roar_lab.label.overrides import Override, apply_overrides
 from roar_lab.label.rules import OcclusionThresholds, label_frames, labeller_record
@@ -77,7 +78,7 @@ def add_threshold_arguments(parser: argparse.ArgumentParser) -> None:
     group = parser.add_argument_group("occlusion thresholds (docs/episode_format.md)")
     for item in fields(OcclusionThresholds):
         flag = "--" + item.name.replace("_", "-")
-        group.add_argument(flag, dest=item.name, type=float, default=item.default,
+        group.add_argument(flag, dest=item.name, type=positive_float, default=item.default,
                            help=f"default {item.default}")
 
 

@@ -6,7 +6,8 @@ Format (header required, `#` starts a comment line):
     field3_run002,120,131,camera,0
 
 `episode` is the episode file's stem, frames are inclusive, `sensor` is `camera` or `lidar`, `value`
-is 0 or 1. Overridden flags are recorded with source `manual`.
+is 0 or 1. Overridden flags are recorded with source `manual`. Errors and warnings name the file's
+line (comment lines counted); `override_problems` lists rows that touch no frame.
 """
 
 from __future__ import annotations
@@ -29,29 +30,62 @@ class Override:
     end_frame: int
     sensor: str
     value: bool
+    line: int = dataclasses.field(default=0, compare=False)  # in the overrides file
 
 
 def read_overrides(path: str | Path) -> list[Override]:
     """Parse an overrides file; errors name the file and line."""
     path = Path(path)
-    lines = [line for line in path.read_text().splitlines() if not line.lstrip().startswith("#")]
-    reader = csv.DictReader(lines)
-    if reader.fieldnames is None or tuple(f.strip() for f in reader.fieldnames) != COLUMNS:
+    rows = [(number, fields) for number, fields in _numbered_rows(path)]
+    if not rows or tuple(f.strip() for f in rows[0][1]) != COLUMNS:
         raise ValueError(f"{path}: header must be {','.join(COLUMNS)}")
     overrides = []
-    for line_number, row in enumerate(reader, start=2):
+    for line_number, fields in rows[1:]:
         try:
-            override = Override(row["episode"].strip(), int(row["start_frame"]),
-                                int(row["end_frame"]), row["sensor"].strip(),
-                                _parse_flag(row["value"]))
-        except (TypeError, ValueError, AttributeError) as error:
+            overrides.append(_parse_row(fields, line_number))
+        except ValueError as error:
             raise ValueError(f"{path}: line {line_number}: {error}") from error
-        if override.sensor not in SENSORS:
-            raise ValueError(f"{path}: line {line_number}: sensor must be camera or lidar")
-        if override.end_frame < override.start_frame:
-            raise ValueError(f"{path}: line {line_number}: end_frame before start_frame")
-        overrides.append(override)
     return overrides
+
+
+def _numbered_rows(path: Path):
+    """(line number, fields) of each line that is not blank or a comment."""
+    for number, line in enumerate(path.read_text().splitlines(), start=1):
+        if line.strip() and not line.lstrip().startswith("#"):
+            yield number, next(csv.reader([line]))
+
+
+def _parse_row(fields: list[str], line_number: int) -> Override:
+    if len(fields) != len(COLUMNS):
+        raise ValueError(f"expected {len(COLUMNS)} fields ({','.join(COLUMNS)}), got "
+                         f"{len(fields)}")
+    episode, start, end, sensor, value = (field.strip() for field in fields)
+    try:
+        start_frame, end_frame = int(start), int(end)
+    except ValueError:
+        raise ValueError(f"start_frame and end_frame must be whole numbers, got {start!r} and "
+                         f"{end!r}") from None
+    if sensor not in SENSORS:
+        raise ValueError(f"sensor must be camera or lidar, got {sensor!r}")
+    if start_frame < 0 or end_frame < start_frame:
+        raise ValueError(f"need 0 <= start_frame <= end_frame, got {start_frame} and {end_frame}")
+    return Override(episode, start_frame, end_frame, sensor, _parse_flag(value), line_number)
+
+
+def override_problems(overrides: list[Override], episode_frames: dict[str, int],
+                      path: str | Path | None) -> list[str]:
+    """Warnings for rows that name no episode here or reach past their episode's last frame."""
+    problems = []
+    for override in overrides:
+        where = f"{path}: line {override.line}"
+        frames = episode_frames.get(override.episode)
+        if frames is None:
+            problems.append(f"{where}: no episode named {override.episode!r}; row ignored")
+        elif override.end_frame >= frames:
+            problems.append(f"{where}: frames {max(override.start_frame, frames)}-"
+                            f"{override.end_frame} are past the end of {override.episode} "
+                            f"({frames} frames); ignored")
+    return problems
 
 
 def _parse_flag(text: str) -> bool:
@@ -70,7 +104,7 @@ def apply_overrides(labels: list[OcclusionLabel], episode: str,
         if override.episode != episode:
             continue
         last = min(override.end_frame, len(labels) - 1)
-        for index in range(max(override.start_frame, 0), last + 1):
+        for index in range(override.start_frame, last + 1):
             changes = {f"{override.sensor}_occluded": override.value,
                        f"{override.sensor}_source": "manual"}
             labels[index] = dataclasses.replace(labels[index], **changes)

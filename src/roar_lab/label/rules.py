@@ -18,6 +18,7 @@ manual overrides are for (the paper reviewed its camera labels by hand).
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass
 
 import cv2
@@ -39,6 +40,15 @@ class OcclusionThresholds:
     # score well above both, lens occlusions well below.
     camera_sharpness_max: float = 60.0
     camera_variance_max: float = 350.0
+
+    def __post_init__(self):
+        bad = {name: value for name, value in asdict(self).items()
+               if not (math.isfinite(value) and value > 0.0)}
+        if bad:
+            raise ValueError(f"occlusion thresholds must be finite and positive, got {bad}")
+        if self.lidar_centre_fov_deg > self.lidar_fov_deg:
+            raise ValueError(f"lidar_centre_fov_deg {self.lidar_centre_fov_deg} exceeds "
+                             f"lidar_fov_deg {self.lidar_fov_deg}")
 
     def as_dict(self) -> dict[str, float]:
         return asdict(self)

@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 from contextlib import nullcontext
 
+from roar_lab.argtypes import non_negative_int, port_number, positive_int
 from roar_lab.data.episode import EpisodeReader
 from roar_lab.detect.flags import add_flags, from_flags
 from roar_lab.detect.replay import episode_files
@@ -49,15 +50,15 @@ def make_parser() -> argparse.ArgumentParser:
                                                  "ranked by error")
     parser.add_argument("--synthetic-occlusion", type=ks_list, metavar="K1,K2,...",
                         help="occlude the last k frames of a clip, for each k (paper Fig. 5)")
-    parser.add_argument("--sweep-start", type=int, default=0, help="the clip's first frame (0)")
-    parser.add_argument("--sweep-frames", type=int, default=30, help="the clip's length (30)")
+    parser.add_argument("--sweep-start", type=non_negative_int, default=0, help="the clip's first frame (0)")
+    parser.add_argument("--sweep-frames", type=positive_int, default=30, help="the clip's length (30)")
     add_flags(parser, SyntheticOcclusion, "occlusion", "synthetic occlusion")
     parser.add_argument("--occlusion-source", metavar="EPISODE:FRAME",
                         help="the real occluded frame that --occlusion-mode real copies")
     parser.add_argument("--serve", action="store_true",
                         help="also stream to a web viewer on 127.0.0.1 and keep it up until Ctrl-C")
-    parser.add_argument("--serve-port", type=int, default=9876, help="the viewer's gRPC port")
-    parser.add_argument("--web-port", type=int, default=9090, help="the web viewer's HTTP port")
+    parser.add_argument("--serve-port", type=port_number, default=9876, help="the viewer's gRPC port")
+    parser.add_argument("--web-port", type=port_number, default=9090, help="the web viewer's HTTP port")
     return parser
 
 

@@ -1,4 +1,5 @@
-"""Shared simulator outputs: the tiny preset in both formats, generated once per test session."""
+"""Shared simulator outputs: the tiny preset in both formats, generated once per test session
+(the simulator tests and the converters' hostile-input tests build on them)."""
 
 from __future__ import annotations
 
