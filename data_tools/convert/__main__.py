@@ -23,7 +23,7 @@ from roar_lab.argtypes import non_negative_float, positive_float, positive_int
 from roar_lab.atomic import remove_stale_temporaries
 from roar_lab.batch import run_batch
 from roar_lab.label.labeller import add_threshold_arguments, thresholds_from_args
-from roar_lab.label.overrides import override_problems, read_overrides
+from roar_lab.label.overrides import override_problems, overrides_from_args
 
 CONVERTERS = {"rosbag1": (BagConverter, "*.bag"), "paad": (PaadConverter, "labeled_data_*.csv")}
 
@@ -63,7 +63,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--overrides", type=Path, default=None, help="manual occlusion overrides")
     parser.add_argument("--workers", type=positive_int, default=2, help="processes (default 2)")
     add_threshold_arguments(parser)
-    return parser.parse_args(argv)
+    args = parser.parse_args(argv)
+    args.override_rows = overrides_from_args(parser, args.overrides)
+    return args
 
 
 def find_inputs(inputs: list[Path], pattern: str) -> list[Path]:
@@ -102,7 +104,7 @@ def main(argv: list[str] | None = None) -> int:
         staleness_s=args.staleness_s, horizon=args.horizon, robot=args.robot, topics=args.topics,
         images_dir=args.images, compression=args.compression,
         thresholds=thresholds_from_args(args),
-        overrides=read_overrides(args.overrides) if args.overrides else [],
+        overrides=args.override_rows,
         overrides_file=str(args.overrides) if args.overrides else None)
     args.out.mkdir(parents=True, exist_ok=True)
     for left in remove_stale_temporaries(args.out) + remove_stale_staging(args.out):

@@ -324,3 +324,12 @@ def test_done_marker_records_settings(tiny_bags, tmp_path):
     record = json.loads(manifest.read_text())
     assert record["state"] == "done" and record["settings"]["rate_hz"] == 3.0
     assert record["settings"]["episode_prefix"] == "test_field0_row00"
+
+
+def test_a_malformed_overrides_file_is_a_usage_error(tmp_path, capsys):
+    overrides = tmp_path / "overrides.csv"
+    overrides.write_text("episode,start_frame,end_frame,sensor,value\nep,0,1,radar,1\n")
+    with pytest.raises(SystemExit) as raised:
+        convert("rosbag1", "--out", tmp_path / "ep", "--overrides", overrides, tmp_path)
+    err = capsys.readouterr().err
+    assert raised.value.code == 2 and f"{overrides}: line 2: sensor must be" in err

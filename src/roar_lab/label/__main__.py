@@ -11,7 +11,7 @@ from roar_lab.batch import run_batch
 from roar_lab.data.episode import list_episodes
 from roar_lab.label.labeller import (EpisodeLabeller, OcclusionCounts, add_threshold_arguments,
                                      thresholds_from_args)
-from roar_lab.label.overrides import override_problems, read_overrides
+from roar_lab.label.overrides import override_problems, overrides_from_args
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
@@ -21,12 +21,14 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                         help="CSV of manual overrides: episode,start_frame,end_frame,sensor,value")
     parser.add_argument("--workers", type=positive_int, default=2, help="processes (default 2)")
     add_threshold_arguments(parser)
-    return parser.parse_args(argv)
+    args = parser.parse_args(argv)
+    args.override_rows = overrides_from_args(parser, args.overrides)
+    return args
 
 
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
-    overrides = read_overrides(args.overrides) if args.overrides else []
+    overrides = args.override_rows
     paths = [path for root in args.episodes for path in list_episodes(root)]
     if not paths:
         print(f"no episodes (*.mcap) under {', '.join(map(str, args.episodes))}", file=sys.stderr)

@@ -12,6 +12,7 @@ line (comment lines counted); `override_problems` lists rows that touch no frame
 
 from __future__ import annotations
 
+import argparse
 import csv
 import dataclasses
 from dataclasses import dataclass
@@ -46,6 +47,16 @@ def read_overrides(path: str | Path) -> list[Override]:
         except ValueError as error:
             raise ValueError(f"{path}: line {line_number}: {error}") from error
     return overrides
+
+
+def overrides_from_args(parser: argparse.ArgumentParser, path: Path | None) -> list[Override]:
+    """The rows of an --overrides file (none without one); a bad file is a usage error."""
+    if path is None:
+        return []
+    try:
+        return read_overrides(path)
+    except (OSError, ValueError) as error:
+        parser.error(f"--overrides: {error}")
 
 
 def _numbered_rows(path: Path):
