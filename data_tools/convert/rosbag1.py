@@ -194,8 +194,6 @@ class _BagRun:
 def _decode_sensor(key: str, message: Any):
     if key == "image":
         data = bytes(message.data)
-        if not data:
-            raise ValueError("empty image")
         if "jpeg" not in message.format.lower() and "jpg" not in message.format.lower():
             raise ValueError(f"image format {message.format!r} is not JPEG")
         check_jpeg(data)

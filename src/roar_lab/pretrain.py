@@ -116,7 +116,7 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="python -m roar_lab.pretrain", description=__doc__)
     parser.add_argument("--episodes", type=Path, required=True)
     parser.add_argument("--out", type=Path, required=True, help="trunk weights file to write")
-    parser.add_argument("--steps", type=positive_int, default=60)
+    parser.add_argument("--steps", type=non_negative_int, default=60)
     parser.add_argument("--batch-size", type=positive_int, default=16)
     parser.add_argument("--lr", type=positive_float, default=0.0005)
     parser.add_argument("--seed", type=int, default=0)
