@@ -1,17 +1,28 @@
 """End-to-end latency of one Detector step at batch 1, against a bare PAAD forward pass.
 
 A detector step is: JPEG decode and ImageNet normalisation, path rasterisation, LiDAR checks and
-normalisation, the model step, the score and the alarm filter. The target is a full ROAR
-step under 1.1x a bare PAAD forward (model.step on ready tensors), i.e. pre-processing nearly free.
-Cells run in interleaved rounds so that drift in the machine's speed falls on all cells alike.
+normalisation, the model step, the score and the alarm filter. Targets: a full ROAR step (torch)
+under 1.1x a bare PAAD forward (model.step on ready tensors), i.e. pre-processing nearly free; and
+the best deployed backend's ROAR step at most 0.5x. Backends (`--backends`): torch (eager),
+onnxruntime (the step exported to ONNX, fp32), onnxruntime-int8 (static int8, calibrated on
+synthetic frames; the timing does not depend on the calibration), torch-bf16 (torch.export in
+bf16, where the CPU has native bf16). Cells run in interleaved rounds so that drift in the
+machine's speed falls on all cells alike. Then each backend's detector runs alone in a fresh
+process for its peak resident memory. Weights are random (speed does not depend on them).
 
     python experiments/benchmarks/bench_detector.py
-    python experiments/benchmarks/bench_detector.py --steps 120 --threads 2
+    python experiments/benchmarks/bench_detector.py --backends torch,onnxruntime,onnxruntime-int8
 """
 
 import argparse
+import platform
+import resource
 import statistics
+import subprocess
+import sys
+import tempfile
 import time
+from pathlib import Path
 
 import cv2
 import numpy as np
@@ -20,10 +31,15 @@ import torch
 from roar_lab.data.preprocess import PreprocessConfig
 from roar_lab.detect import Detector
 from roar_lab.detect.inputs import camera_input, path_input, scan_input
+from roar_lab.export.writers import cpu_has_bf16, export_metadata, export_onnx, export_torch
 from roar_lab.models import StepInputs, build_model
 
 AUTONOMOUS = 2
 P95 = 95
+BACKENDS = ("torch", "onnxruntime", "onnxruntime-int8", "torch-bf16")
+CPU_FLAGS = ("avx2", "avx512f", "avx512_vnni", "avx512_bf16", "amx_int8", "amx_bf16")
+CALIBRATION_FRAMES = 16
+RSS_STEPS = 20
 
 
 def camera_jpeg(seed: int = 0) -> bytes:
@@ -53,8 +69,8 @@ def bare_forward(model):
     return run
 
 
-def detector_step(model):
-    detector, (jpeg, ranges, path) = Detector(model), messages()
+def detector_step(model, backend: str = "torch"):
+    detector, (jpeg, ranges, path) = Detector(model, backend=backend), messages()
 
     def run(index):
         detector.step(jpeg, ranges, path, AUTONOMOUS, stamp_s=0.1 * index)
@@ -93,32 +109,125 @@ def model(name: str):
     return build_model(name).eval()
 
 
-def main() -> None:
+def cpu_description() -> str:
+    """The CPU's name and which of CPU_FLAGS it has (what int8 and bf16 speed depend on)."""
+    info = Path("/proc/cpuinfo").read_text() if Path("/proc/cpuinfo").exists() else ""
+    name = next((line.split(":", 1)[1].strip() for line in info.splitlines()
+                 if line.startswith("model name")), platform.processor() or "unknown CPU")
+    present = [flag for flag in CPU_FLAGS if flag in set(info.split())]
+    return f"{name}; flags: {', '.join(present) or 'none of ' + ', '.join(CPU_FLAGS)}"
+
+
+def calibration_frames(roar) -> list[StepInputs]:
+    """Detector inputs of a few synthetic frames, the state carried (int8 calibration)."""
+    detector, (_, ranges, path) = Detector(roar), messages()
+    frames = []
+    for index in range(CALIBRATION_FRAMES):
+        detector.update_drive_mode(AUTONOMOUS)
+        for update, value in ((detector.update_image, camera_jpeg(index)),
+                              (detector.update_scan, ranges), (detector.update_path, path)):
+            update(value, 0.1 * index)
+        frames.append(detector.model_inputs())
+        detector.tick(0.1 * index)
+    return frames
+
+
+def backend_file(roar, backend: str, folder: Path) -> tuple[Path | None, str]:
+    """(the exported file, the Detector backend that runs it); no file for eager torch."""
+    if backend == "torch":
+        return None, "torch"
+    precision = {"onnxruntime": "fp32", "onnxruntime-int8": "int8", "torch-bf16": "bf16"}[backend]
+    metadata = export_metadata(roar, "ROAR", PreprocessConfig(), None, precision)
+    if backend == "torch-bf16":
+        return export_torch(roar, folder / "roar_bf16.pt2", metadata), "torch"
+    calibration = calibration_frames(roar) if precision == "int8" else None
+    return export_onnx(roar, folder / f"roar_{precision}.onnx", metadata, calibration), \
+        "onnxruntime"
+
+
+def peak_rss_mb(model_file: Path | None, backend: str, threads: int) -> float:
+    """Peak resident memory of a fresh process that builds the detector and runs RSS_STEPS steps."""
+    command = [sys.executable, __file__, "--rss-of", backend, "--threads", str(threads)]
+    if model_file is not None:
+        command += ["--model-file", str(model_file)]
+    return float(subprocess.run(command, capture_output=True, text=True, check=True).stdout)
+
+
+def measure_rss(args) -> None:
+    torch.set_num_threads(args.threads)
+    target = args.model_file if args.model_file else model("roar")
+    run = detector_step(target, args.rss_of)
+    with torch.inference_mode():
+        for index in range(RSS_STEPS):
+            run(index)
+    # VmHWM, not ru_maxrss: on Linux ru_maxrss keeps the forking parent's peak across exec.
+    status = Path("/proc/self/status")
+    if status.exists():
+        peak_kb = next(int(line.split()[1]) for line in status.read_text().splitlines()
+                       if line.startswith("VmHWM:"))
+    else:
+        peak_kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    print(peak_kb / 1024)
+
+
+def parse_args():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--warmup", type=int, default=5)
     parser.add_argument("--steps", type=int, default=60)
     parser.add_argument("--rounds", type=int, default=6)
     parser.add_argument("--threads", type=int, default=torch.get_num_threads())
+    parser.add_argument("--backends", default="torch",
+                        help=f"comma-separated, of {', '.join(BACKENDS)} (default torch)")
+    parser.add_argument("--rss-of", choices=("torch", "onnxruntime"), help=argparse.SUPPRESS)
+    parser.add_argument("--model-file", type=Path, help=argparse.SUPPRESS)
     args = parser.parse_args()
+    args.backends = [name for name in args.backends.split(",") if name]
+    unknown = sorted(set(args.backends) - set(BACKENDS))
+    if unknown or "torch" not in args.backends:
+        parser.error(f"--backends: choose from {', '.join(BACKENDS)}, torch included")
+    if "torch-bf16" in args.backends and not cpu_has_bf16():
+        parser.error("--backends torch-bf16: this CPU has no native bf16")
+    return args
+
+
+def main() -> None:
+    args = parse_args()
+    if args.rss_of:
+        measure_rss(args)
+        return
     torch.set_num_threads(args.threads)
     print(f"torch {torch.__version__}, {args.threads} threads, batch 1, {args.steps} steps per cell "
           f"after {args.warmup}, {args.rounds} interleaved rounds, JPEG {len(camera_jpeg())} bytes")
+    print(f"CPU: {cpu_description()}")
     paad, roar = model("paad"), model("roar")
-    with torch.inference_mode():
-        cells = {"PAAD bare forward": Cell(bare_forward(paad), args.warmup),
-                 "ROAR bare forward": Cell(bare_forward(roar), args.warmup),
-                 "PAAD detector step": Cell(detector_step(paad), args.warmup),
-                 "ROAR detector step": Cell(detector_step(roar), args.warmup),
-                 "pre-processing only": Cell(preprocessing_only(), args.warmup)}
-        for _ in range(args.rounds):
-            for cell in cells.values():
-                cell.time(args.steps // args.rounds)
+    with tempfile.TemporaryDirectory() as folder:
+        files = {name: backend_file(roar, name, Path(folder)) for name in args.backends}
+        with torch.inference_mode():
+            cells = {"PAAD bare forward": Cell(bare_forward(paad), args.warmup),
+                     "ROAR bare forward": Cell(bare_forward(roar), args.warmup),
+                     "PAAD detector step": Cell(detector_step(paad), args.warmup),
+                     "pre-processing only": Cell(preprocessing_only(), args.warmup)}
+            for name, (path, runner) in files.items():
+                cells[f"ROAR detector step [{name}]"] = Cell(
+                    detector_step(path or roar, runner), args.warmup)
+            for _ in range(args.rounds):
+                for cell in cells.values():
+                    cell.time(args.steps // args.rounds)
+        rss = {name: peak_rss_mb(path, runner, args.threads) for name, (path, runner) in files.items()}
     print("| cell | median (ms) | p95 (ms) |\n|---|---|---|")
     for name, cell in cells.items():
         median, p95 = cell.figures()
         print(f"| {name} | {median:.1f} | {p95:.1f} |")
-    ratio = cells["ROAR detector step"].figures()[0] / cells["PAAD bare forward"].figures()[0]
+    print("| backend | detector process peak RSS (MB) |\n|---|---|")
+    for name, megabytes in rss.items():
+        print(f"| {name} | {megabytes:.0f} |")
+    paad_forward = cells["PAAD bare forward"].figures()[0]
+    ratio = cells["ROAR detector step [torch]"].figures()[0] / paad_forward
     print(f"ROAR detector step / PAAD bare forward (medians): {ratio:.3f} (target < 1.1)")
+    best = min(args.backends, key=lambda name: cells[f"ROAR detector step [{name}]"].figures()[0])
+    best_ratio = cells[f"ROAR detector step [{best}]"].figures()[0] / paad_forward
+    print(f"best deployed ROAR step / PAAD bare forward (medians): {best_ratio:.3f} ({best}; "
+          f"target <= 0.5)")
 
 
 if __name__ == "__main__":

@@ -1,10 +1,12 @@
 """python -m roar_lab.detect EPISODES... --checkpoint CKPT --out OUT.mcap [--alarm-threshold 0.5 ...]
+python -m roar_lab.detect EPISODES... --backend onnxruntime --model FILE.onnx --out OUT.mcap
 
 Replays episodes (files or folders) through a Detector built from a trained checkpoint or run
-folder, writes `/ad/prob_of_failure` and `/ad/alarm` per frame next to copies of the inputs, and
+folder (torch), or from a file of `python -m roar_lab.export` (`--model`: `.onnx` with
+`--backend onnxruntime`, `.pt2` with torch), writes `/ad/prob_of_failure` and `/ad/alarm` per frame next to copies of the inputs, and
 prints the per-step latency (median, p95) and the alarm counts. The alarm filter, the staleness
 bounds and the score's discount are flags (defaults: AlarmConfig, StalenessConfig, DetectorConfig);
-the pre-processing always comes from the checkpoint's run. Exits 1 when the checkpoint cannot be
+the pre-processing always comes from the checkpoint's run (or the exported file). Exits 1 when the checkpoint cannot be
 read or when the detector refused every step (no frame was scored).
 """
 
@@ -15,18 +17,23 @@ import sys
 from pathlib import Path
 
 from roar_lab.atomic import remove_stale_temporaries
-from roar_lab.detect.detector import Detector, DetectorConfig, StalenessConfig
+from roar_lab.detect.detector import BACKENDS, Detector, DetectorConfig, StalenessConfig
 from roar_lab.detect.flags import add_flags, from_flags
 from roar_lab.detect.replay import replay_episodes
 from roar_lab.detect.scoring import AlarmConfig
 from roar_lab.engine.checkpoint import CheckpointMismatchError, UnreadableCheckpointError
+from roar_lab.export.exported import ExportedFileError
 
 
 def make_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="python -m roar_lab.detect", allow_abbrev=False,
                                      description="Replay episodes through the streaming detector.")
     parser.add_argument("episodes", nargs="+", help="episode files or folders of episodes")
-    parser.add_argument("--checkpoint", required=True, help="trained checkpoint (.ckpt) or run folder")
+    parser.add_argument("--checkpoint", help="trained checkpoint (.ckpt) or run folder")
+    parser.add_argument("--backend", choices=BACKENDS, default="torch",
+                        help="what runs the model (default torch)")
+    parser.add_argument("--model", help="an exported step file instead of --checkpoint "
+                                        "(.onnx for onnxruntime, .pt2 for torch)")
     parser.add_argument("--out", required=True, help="output MCAP file")
     add_flags(parser, AlarmConfig, "alarm", "alarm filter: at least MIN_ABOVE of the last WINDOW "
                                             "scores above THRESHOLD")
@@ -45,12 +52,19 @@ def detector_config(parser: argparse.ArgumentParser, args: argparse.Namespace) -
 def main(argv: list[str] | None = None) -> int:
     parser = make_parser()
     args = parser.parse_args(argv)
+    if (args.checkpoint is None) == (args.model is None):
+        parser.error("give either --checkpoint or --model")
+    if args.backend == "onnxruntime" and args.model is None:
+        parser.error("--backend onnxruntime runs an exported file: give --model FILE.onnx")
     out = Path(args.out)
     for left in remove_stale_temporaries(out.parent, out.name):
         print(f"removed {left}, left by an interrupted run", file=sys.stderr)
+    config = detector_config(parser, args)
     try:
-        detector = Detector.from_checkpoint(args.checkpoint, detector_config(parser, args))
-    except (UnreadableCheckpointError, CheckpointMismatchError, FileNotFoundError) as error:
+        detector = Detector(args.model, config, args.backend) if args.model else \
+            Detector.from_checkpoint(args.checkpoint, config)
+    except (UnreadableCheckpointError, CheckpointMismatchError, FileNotFoundError,
+            ExportedFileError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 1
     report = replay_episodes(detector, args.episodes, out)

@@ -31,11 +31,14 @@ from roar_lab.detect.errors import InvalidDriveModeError, MissingInputError, Sta
 from roar_lab.detect.inputs import (CameraInput, PathInput, ScanInput, camera_input, path_input,
                                     scan_input)
 from roar_lab.detect.scoring import DISCOUNT, AlarmConfig, AlarmFilter, discount_weights
+from roar_lab.export.exported import ExportedFileError, ExportedStepModel
 from roar_lab.label.rules import OcclusionThresholds
 from roar_lab.models.interface import StepInputs, StepModel
 
 AUTONOMOUS = 2  # fpn_msgs/Terrabot drive_mode: 2 = autonomous, 1 = manual (PAAD reference)
 ON_STALE = ("raise", "degrade")
+BACKENDS = ("torch", "onnxruntime")
+EXPORT_SUFFIX = {"torch": ".pt2", "onnxruntime": ".onnx"}
 INPUT_NAMES = ("camera", "scan", "path")
 
 
@@ -113,12 +116,24 @@ ModelLoader = Callable[[str | Path], tuple[StepModel, Any]]  # (model, run confi
 
 
 class Detector:
-    """Runs a StepModel on a stream of inputs, one batch-1 step per tick."""
+    """Runs a StepModel on a stream of inputs, one batch-1 step per tick.
 
-    def __init__(self, model: StepModel, config: DetectorConfig = DetectorConfig()):
+    backend "torch" runs `model` (a StepModel, or the path of a `.pt2` file from
+    `python -m roar_lab.export`); "onnxruntime" runs the `.onnx` file at the path `model`. An
+    exported file's own pre-processing settings replace `config.preprocess`.
+    """
+
+    def __init__(self, model: StepModel | str | Path, config: DetectorConfig = DetectorConfig(),
+                 backend: str = "torch"):
+        model = _backend_model(model, backend)
+        if isinstance(model, ExportedStepModel):
+            config = dataclasses.replace(config, preprocess=model.preprocess)
         self.model = model.eval()
         self.config = config
-        self._device = next(model.parameters()).device
+        self.backend = backend
+        self.model_name = getattr(model, "model_name", type(model).__name__)
+        self._device = next(model.parameters()).device if isinstance(model, torch.nn.Module) \
+            else torch.device("cpu")
         self._weights = discount_weights(model.horizon, config.discount)
         self._filter = AlarmFilter(config.alarm)
         self._needed = _needed_inputs(model)
@@ -261,6 +276,11 @@ class Detector:
         return tuple(f"{name} is {ages[name]:.3f} s old (bound {bounds[name]:g} s)"
                      for name in stale)
 
+    def model_inputs(self) -> StepInputs:
+        """What the model gets at the next tick: the latest value of each input and the state."""
+        with self._lock:
+            return self._step_inputs()
+
     @torch.inference_mode()
     def _run_model(self):
         return self.model.step(self._step_inputs())
@@ -281,6 +301,19 @@ class Detector:
         tensors = {name: torch.from_numpy(values[name])[None].to(self._device)
                    for name in self.model.inputs}
         return StepInputs(**tensors, state=self._state)
+
+
+def _backend_model(model: StepModel | str | Path, backend: str):
+    if backend not in BACKENDS:
+        raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
+    if isinstance(model, (str, Path)):
+        if Path(model).suffix != EXPORT_SUFFIX[backend]:
+            raise ExportedFileError(f"the {backend} backend runs a {EXPORT_SUFFIX[backend]} file from "
+                             f"python -m roar_lab.export, got {model}")
+        return ExportedStepModel(model)
+    if backend == "onnxruntime":
+        raise ValueError("the onnxruntime backend runs an exported .onnx file: pass its path")
+    return model
 
 
 def _needed_inputs(model: StepModel) -> tuple[str, ...]:

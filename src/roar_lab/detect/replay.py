@@ -85,7 +85,7 @@ def replay_episodes(detector: Detector, sources: Sequence[str | Path], out_path:
     paths = episode_files(sources)
     metadata = {"episodes": [str(path) for path in paths],
                 "config": dataclasses.asdict(detector.config),
-                "model": type(detector.model).__name__}
+                "model": detector.model_name, "backend": detector.backend}
     latencies, replays = [], []
     with DetectorOutputWriter(out_path, metadata) as writer:
         for path in paths:

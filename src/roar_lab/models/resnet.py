@@ -128,6 +128,8 @@ class CameraTrunk(nn.Module):
             return camera
         if tuple(camera.shape[-3:]) == CAMERA_IMAGE_SHAPE:
             with torch.no_grad():  # frozen: nothing to back-propagate, no activations to keep
+                if camera.shape[0] <= self.chunk_size:
+                    return self(camera)
                 return torch.cat([self(chunk) for chunk in camera.split(self.chunk_size)])
         expected = f"(B,{CAMERA_IMAGE_SHAPE}) or (B,{CAMERA_FEATURE_SHAPE})"
         raise ValueError(f"camera must be {expected}, got {tuple(camera.shape)}")

@@ -1,0 +1,72 @@
+"""Static int8 quantisation of an exported ONNX step with ONNX Runtime's quantiser.
+
+Calibration runs the fp32 model over real frames (as the Detector pre-processes them, the state
+carried from frame to frame), so the activation ranges, the state's included, are those of driving.
+Weights are quantised per channel, activations per tensor, in QDQ form (what ONNX Runtime fuses
+into int8 kernels on CPUs with VNNI or AMX).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Iterable, Iterator
+
+import numpy as np
+from onnxruntime.quantization import CalibrationDataReader, QuantFormat, QuantType, quantize_static
+from onnxruntime.quantization.shape_inference import quant_pre_process
+
+from roar_lab.data.episode import EpisodeReader
+from roar_lab.detect.detector import Detector, DetectorConfig
+from roar_lab.detect.errors import DetectorInputError
+from roar_lab.models.interface import StepInputs, StepModel
+
+
+def calibration_inputs(model: StepModel, config: DetectorConfig, episodes: list[Path],
+                       max_frames: int) -> Iterator[StepInputs]:
+    """The model's inputs at each frame of the episodes (state from the frames before), in order,
+    up to `max_frames` in all; a frame the detector refuses is skipped."""
+    detector, given = Detector(model, config), 0
+    for path in episodes:
+        detector.reset()
+        with EpisodeReader(path) as reader:
+            for frame in reader.frames():
+                if given >= max_frames:
+                    return
+                stamp_s = frame.timestamp_ns * 1e-9
+                detector.update_drive_mode(config.autonomous_mode)
+                try:
+                    detector.update_image(frame.jpeg, stamp_s)
+                    detector.update_scan(frame.lidar_ranges_m, stamp_s)
+                    detector.update_path(frame.path_xy, stamp_s)
+                    inputs = detector.model_inputs()
+                    detector.tick(stamp_s)
+                except DetectorInputError:
+                    continue
+                given += 1
+                yield inputs
+
+
+class _StepCalibration(CalibrationDataReader):
+    """ONNX Runtime's calibration reader over StepInputs."""
+
+    def __init__(self, input_names: tuple[str, ...], inputs: Iterable[StepInputs]):
+        self.names, self.inputs = input_names, iter(inputs)
+
+    def get_next(self) -> dict[str, np.ndarray] | None:
+        inputs = next(self.inputs, None)
+        if inputs is None:
+            return None
+        return {name: getattr(inputs, name).cpu().numpy().astype(np.float32)
+                for name in self.names}
+
+
+def quantize_int8(fp32: Path, out: Path, input_names: tuple[str, ...],
+                  calibration: Iterable[StepInputs]) -> Path:
+    """`fp32` statically quantised to int8 (QDQ) into `out`, calibrated on `calibration`."""
+    reader = _StepCalibration(input_names, calibration)
+    prepared = out.with_name("prepared.onnx")
+    quant_pre_process(str(fp32), str(prepared))
+    quantize_static(str(prepared), str(out), reader, quant_format=QuantFormat.QDQ,
+                    per_channel=True, activation_type=QuantType.QInt8,
+                    weight_type=QuantType.QInt8)
+    return out
