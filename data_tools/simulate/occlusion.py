@@ -94,7 +94,8 @@ class LensCover:
 
 @dataclass
 class LidarCover:
-    """A leaf in front of the scanner: returns a few centimetres away over a wide arc."""
+    """A leaf in front of the scanner: returns a few centimetres away over a wide arc (a whole
+    leaf pressed on the window covers all of it, no beam seeing past)."""
 
     cause: str
     centre: float  # bearing, rad
@@ -216,12 +217,12 @@ class OcclusionEvents:
         rng = self.rng
         centre_span = np.radians(107.5)  # half of the centre 215 degrees the labeller looks at
         coverage = rng.uniform(0.35, 0.6) if rng.random() < PARTIAL_LIDAR_FRACTION \
-            else rng.uniform(1.0, 1.26)  # up to the whole 270-degree window
+            else rng.uniform(1.26, 1.3)  # the whole 270-degree window
         self.lidar = LidarCover(
             cause=cause,
             centre=rng.normal(0.0, np.radians(12)),
             half_span=coverage * centre_span,
             distance=rng.uniform(0.03, 0.16),
-            holes=rng.uniform(0.0, 0.03),
+            holes=0.0 if coverage > 1.0 else rng.uniform(0.0, 0.03),
         )
         self.lidar_left = duration

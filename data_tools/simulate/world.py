@@ -44,7 +44,7 @@ HAZARDS = (
     HazardKind("pebble", 4.0, (0.03, 0.07), (0.02, 0.06), False, (0.0, 0.05), 0.30),
     HazardKind("fallen_stalk", 3.0, (0.30, 0.55), (0.03, 0.05), False, (0.05, 0.15), 0.10),
     # Sparse clumps slow the robot down; dense patches (twice the stems) fill the lane and hold it.
-    HazardKind("weeds", 3.0, (0.10, 0.24), (0.10, 0.32), False, (0.15, 0.5), 0.30),
+    HazardKind("weeds", 3.0, (0.10, 0.24), (0.10, 0.22), False, (0.15, 0.5), 0.30),
     HazardKind("dense_weeds", 1.1, (0.28, 0.45), (0.35, 0.70), False, (0.96, 0.995), 0.08),
     HazardKind("mud", 2.2, (0.30, 0.90), (0.0, 0.0), False, (0.20, 0.55), 0.15),
 )
