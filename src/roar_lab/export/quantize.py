@@ -2,8 +2,9 @@
 
 Calibration runs the fp32 model over real frames (as the Detector pre-processes them, the state
 carried from frame to frame), so the activation ranges, the state's included, are those of driving.
-Weights are quantised per channel, activations per tensor, in QDQ form (what ONNX Runtime fuses
-into int8 kernels on CPUs with VNNI or AMX).
+Weights are quantised to signed int8 per channel, activations to unsigned int8 per tensor, in QDQ
+form: the U8S8 pair that ONNX Runtime's x86 kernels run with VNNI or AMX (signed activations fall
+back to slower kernels there: 21 ms against 7 ms for ROAR's step on the 2-core machine here).
 """
 
 from __future__ import annotations
@@ -67,6 +68,6 @@ def quantize_int8(fp32: Path, out: Path, input_names: tuple[str, ...],
     prepared = out.with_name("prepared.onnx")
     quant_pre_process(str(fp32), str(prepared))
     quantize_static(str(prepared), str(out), reader, quant_format=QuantFormat.QDQ,
-                    per_channel=True, activation_type=QuantType.QInt8,
+                    per_channel=True, activation_type=QuantType.QUInt8,
                     weight_type=QuantType.QInt8)
     return out
