@@ -39,10 +39,14 @@ def dead_pid() -> int:
 def test_same_bag_names_in_two_folders_keep_both(tiny_bags, tmp_path, capsys):
     for folder in ("a", "b"):
         copy_bag(tiny_bags / TEST_BAG, tmp_path / folder / "run.bag")
+    assert convert("rosbag1", "--out", tmp_path / "one", tmp_path / "a") == 0
+    per_bag = len(frames_of(tmp_path / "one"))
+    capsys.readouterr()
     assert convert("rosbag1", "--out", tmp_path / "ep", tmp_path / "a", tmp_path / "b") == 0
     names = sorted(frames_of(tmp_path / "ep"))
-    assert "episodes: 10" in capsys.readouterr().out
-    assert len(names) == 10 and names[0].startswith("a__run_") and names[-1].startswith("b__run_")
+    assert f"episodes: {2 * per_bag}" in capsys.readouterr().out
+    assert len(names) == 2 * per_bag and per_bag > 1
+    assert names[0].startswith("a__run_") and names[-1].startswith("b__run_")
 
 
 def test_two_paad_csvs_of_one_name_keep_both(tiny_paad, tmp_path):
