@@ -47,16 +47,20 @@ class ConvertSettings:
 
     def recorded(self, converter: str) -> dict[str, Any]:
         """The settings as written into the episode metadata."""
-        return {"name": converter, "rate_hz": self.rate_hz, "staleness_s": self.staleness_s,
-                "topics": self.topics, "compression": self.compression,
-                "images_dir": str(self.images_dir.resolve()) if self.images_dir else None}
+        return {"name": converter, **self._reading()}
 
     def identity(self) -> dict[str, Any]:
         """Every setting that changes what an input converts to (kept in its done-marker)."""
         overrides = hashlib.sha1(json.dumps([asdict(o) for o in self.overrides]).encode())
-        return {**self.recorded("any"), "split": self.split, "horizon": self.horizon,
+        return {**self._reading(), "split": self.split, "horizon": self.horizon,
                 "robot": self.robot, "thresholds": self.thresholds.as_dict(),
                 "overrides": overrides.hexdigest()[:12]}
+
+    def _reading(self) -> dict[str, Any]:
+        """How the raw log is read into frames."""
+        return {"rate_hz": self.rate_hz, "staleness_s": self.staleness_s, "topics": self.topics,
+                "compression": self.compression,
+                "images_dir": str(self.images_dir.resolve()) if self.images_dir else None}
 
 
 @dataclass

@@ -7,6 +7,8 @@ import os
 import shutil
 from pathlib import Path
 
+from roar_lab.atomic import remove_stale_temporaries, write_text_atomic
+
 TEMP_PREFIX = ".simulate-tmp-"
 MANIFEST_NAME = "simulation.json"
 
@@ -18,12 +20,6 @@ def temp_path(final: Path) -> Path:
     for *.bag never picks up a half-written one.
     """
     return final.with_name(f"{TEMP_PREFIX}{os.getpid()}-{final.name}.part")
-
-
-def write_text_atomic(path: Path, text: str) -> None:
-    tmp = temp_path(path)
-    tmp.write_text(text, encoding="utf-8")
-    os.replace(tmp, path)
 
 
 def publish(pairs: list[tuple[Path, Path]]) -> None:
@@ -53,6 +49,7 @@ def remove_temporaries(folder: Path) -> None:
     """Remove what an interrupted run left behind (only names this module makes)."""
     if not folder.is_dir():
         return
+    remove_stale_temporaries(folder, MANIFEST_NAME)
     for path in folder.rglob(f"{TEMP_PREFIX}*"):
         if path.is_dir():
             shutil.rmtree(path, ignore_errors=True)
