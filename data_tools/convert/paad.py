@@ -19,9 +19,9 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from data_tools.convert.common import (ConvertSettings, DraftEpisode, DraftFrame, SourceReport,
-                                       JPEG_START, check_jpeg, check_path, read_truth_csv, truth_row,
-                                       write_draft)
+from data_tools.convert.common import (JPEG_START, ConvertSettings, DraftEpisode, DraftFrame,
+                                       SourceReport, check_jpeg, check_path, read_truth_csv,
+                                       truth_row, write_draft)
 from roar_lab.data.episode import LIDAR_BEAMS
 
 COLUMNS = ("image_name", "lidar_scan", "pred_traj_x", "pred_traj_y", "label")

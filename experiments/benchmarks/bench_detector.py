@@ -213,7 +213,8 @@ def main() -> None:
             for _ in range(args.rounds):
                 for cell in cells.values():
                     cell.time(args.steps // args.rounds)
-        rss = {name: peak_rss_mb(path, runner, args.threads) for name, (path, runner) in files.items()}
+        rss = {name: peak_rss_mb(path, runner, args.threads)
+               for name, (path, runner) in files.items()}
     print("| cell | median (ms) | p95 (ms) |\n|---|---|---|")
     for name, cell in cells.items():
         median, p95 = cell.figures()

@@ -57,7 +57,8 @@ def cpu_has_bf16() -> bool:
 
 @contextmanager
 def one_trunk_pass(model: StepModel):
-    """The camera trunk takes a whole batch in one pass (its chunking would bound the batch)."""
+    """The camera trunk takes batches up to MAX_BATCH in one pass, so that the traced graph has
+    no split into chunks (whose shapes ONNX Runtime's quantiser cannot infer)."""
     trunk = getattr(model, "camera_trunk", None)
     if trunk is None:
         yield
@@ -115,7 +116,8 @@ def export_onnx(model: StepModel, out: Path, metadata: dict[str, Any],
             torch.onnx.export(wrapper, example_inputs(model, preprocess), str(fp32), dynamo=True,
                               input_names=list(wrapper.input_names),
                               output_names=list(wrapper.output_names), opset_version=ONNX_OPSET,
-                              dynamic_shapes=_dynamic_batch(wrapper), external_data=False, verbose=False)
+                              dynamic_shapes=_dynamic_batch(wrapper), external_data=False,
+                              verbose=False)
         final = fp32
         if metadata["precision"] == "int8":
             from roar_lab.export.quantize import quantize_int8
