@@ -1,10 +1,13 @@
 """Static int8 quantisation of an exported ONNX step with ONNX Runtime's quantiser.
 
-Calibration runs the fp32 model over real frames (as the Detector pre-processes them, the state
-carried from frame to frame), so the activation ranges, the state's included, are those of driving.
-Weights are quantised to signed int8 per channel, activations to unsigned int8 per tensor, in QDQ
-form: the U8S8 pair that ONNX Runtime's x86 kernels run with VNNI or AMX (signed activations fall
-back to slower kernels there: 21 ms against 7 ms for ROAR's step on the 2-core machine here).
+Only the convolutions are quantised (the ResNet-18 trunk and the path encoder: nearly all of the
+step's arithmetic); the fusion, the attention and the recurrent state stay float32, because
+quantising them too let the error build up along the recurrence (at the `cpu` scale the test
+PR-AUC fell from 0.656 to 0.480). Calibration runs the fp32 model over frames of many episodes (as
+the Detector pre-processes them, the state carried from each episode's start). Weights are
+quantised to signed int8 per channel, activations to unsigned int8 per tensor, in QDQ form: the
+U8S8 pair that ONNX Runtime's x86 kernels run with VNNI or AMX (signed activations fall back to
+slower kernels there: 21 ms against 7 ms for ROAR's step on the 2-core machine here).
 """
 
 from __future__ import annotations
@@ -21,18 +24,24 @@ from roar_lab.detect.detector import Detector, DetectorConfig
 from roar_lab.detect.errors import DetectorInputError
 from roar_lab.models.interface import StepInputs, StepModel
 
+QUANTISED_OPS = ["Conv"]  # module docstring
+
 
 def calibration_inputs(model: StepModel, config: DetectorConfig, episodes: list[Path],
                        max_frames: int) -> Iterator[StepInputs]:
-    """The model's inputs at each frame of the episodes (state from the frames before), in order,
-    up to `max_frames` in all; a frame the detector refuses is skipped."""
-    detector, given = Detector(model, config), 0
+    """The model's inputs at the first frames of each episode (state from the frames before), the
+    same number from each, `max_frames` in all; a frame the detector refuses is skipped."""
+    detector = Detector(model, config)
+    per_episode = max(1, -(-max_frames // max(len(episodes), 1)))
+    given = 0
     for path in episodes:
         detector.reset()
         with EpisodeReader(path) as reader:
-            for frame in reader.frames():
+            for index, frame in enumerate(reader.frames()):
                 if given >= max_frames:
                     return
+                if index >= per_episode:
+                    break
                 stamp_s = frame.timestamp_ns * 1e-9
                 detector.update_drive_mode(config.autonomous_mode)
                 try:
@@ -69,5 +78,5 @@ def quantize_int8(fp32: Path, out: Path, input_names: tuple[str, ...],
     quant_pre_process(str(fp32), str(prepared))
     quantize_static(str(prepared), str(out), reader, quant_format=QuantFormat.QDQ,
                     per_channel=True, activation_type=QuantType.QUInt8,
-                    weight_type=QuantType.QInt8)
+                    weight_type=QuantType.QInt8, op_types_to_quantize=QUANTISED_OPS)
     return out
