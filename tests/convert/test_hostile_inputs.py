@@ -94,6 +94,26 @@ def test_a_csv_that_fails_part_way_leaves_none_of_its_episodes(tiny_paad, tmp_pa
     assert not list((tmp_path / "ep").glob(".staging-*"))
 
 
+def test_a_bag_that_fails_after_its_first_episode_leaves_none(tiny_bags, tmp_path, monkeypatch,
+                                                               capsys):
+    import data_tools.convert.rosbag1 as rosbag1
+
+    written = []
+    real_write = rosbag1.write_draft
+
+    def fail_on_second(draft, settings, converter, folder):
+        if written:
+            raise OSError("disk full (simulated) while writing the second episode")
+        written.append(real_write(draft, settings, converter, folder))
+        return written[-1]
+
+    monkeypatch.setattr(rosbag1, "write_draft", fail_on_second)
+    assert convert("rosbag1", "--out", tmp_path / "ep", tiny_bags / TEST_BAG) == 1
+    assert "disk full" in capsys.readouterr().err
+    assert written and not written[0].exists()  # it was written, to staging, and thrown away
+    assert not list_episodes(tmp_path / "ep") and not list((tmp_path / "ep").glob(".staging-*"))
+
+
 # 3. One bad frame is dropped or bridged, with a warning -------------------------------------
 
 def test_undecodable_jpegs_in_a_bag_are_bridged(tiny_bags, tmp_path, capsys):
