@@ -212,4 +212,3 @@ class Controller:
         x = c * poses[:, 0] + s * poses[:, 1]
         y = -s * poses[:, 0] + c * poses[:, 1]
         return np.stack([x, y, poses[:, 2] - self.heading], axis=1)
-

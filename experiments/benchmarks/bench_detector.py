@@ -29,7 +29,8 @@ import numpy as np
 import torch
 
 from roar_lab.data.preprocess import PreprocessConfig
-from roar_lab.detect import Detector
+from roar_lab.detect import Detector, DetectorConfig
+from roar_lab.export.calibration import calibration_inputs
 from roar_lab.detect.inputs import camera_input, path_input, scan_input
 from roar_lab.export.writers import cpu_has_bf16, export_metadata, export_onnx, export_torch
 from roar_lab.models import StepInputs, build_model
@@ -120,16 +121,9 @@ def cpu_description() -> str:
 
 def calibration_frames(roar) -> list[StepInputs]:
     """Detector inputs of a few synthetic frames, the state carried (int8 calibration)."""
-    detector, (_, ranges, path) = Detector(roar), messages()
-    frames = []
-    for index in range(CALIBRATION_FRAMES):
-        detector.update_drive_mode(AUTONOMOUS)
-        for update, value in ((detector.update_image, camera_jpeg(index)),
-                              (detector.update_scan, ranges), (detector.update_path, path)):
-            update(value, 0.1 * index)
-        frames.append(detector.model_inputs())
-        detector.tick(0.1 * index)
-    return frames
+    _, ranges, path = messages()
+    run = [(camera_jpeg(index), ranges, path, 0.1 * index) for index in range(CALIBRATION_FRAMES)]
+    return list(calibration_inputs(roar, DetectorConfig(), [run], CALIBRATION_FRAMES))
 
 
 def backend_file(roar, backend: str, folder: Path) -> tuple[Path | None, str]:
@@ -137,7 +131,7 @@ def backend_file(roar, backend: str, folder: Path) -> tuple[Path | None, str]:
     if backend == "torch":
         return None, "torch"
     precision = {"onnxruntime": "fp32", "onnxruntime-int8": "int8", "torch-bf16": "bf16"}[backend]
-    metadata = export_metadata(roar, "ROAR", PreprocessConfig(), None, precision)
+    metadata = export_metadata(roar, PreprocessConfig(), None, precision)
     if backend == "torch-bf16":
         return export_torch(roar, folder / "roar_bf16.pt2", metadata), "torch"
     calibration = calibration_frames(roar) if precision == "int8" else None

@@ -24,6 +24,7 @@ from roar_lab.build import data_settings
 from roar_lab.checkpoints import load_model
 from roar_lab.data.episode import list_episodes
 from roar_lab.detect.detector import DetectorConfig
+from roar_lab.export.calibration import calibration_inputs, episode_runs
 from roar_lab.export.exported import ExportedStepModel
 from roar_lab.export.writers import (FORMATS, PRECISIONS, SUFFIX, check_request, example_inputs,
                                      export_metadata, export_onnx, export_torch)
@@ -78,14 +79,13 @@ def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     model, cfg = load_model(args.checkpoint)
     preprocess = data_settings(cfg).preprocess
-    metadata = export_metadata(model, type(model).__name__, preprocess,
-                               validation_threshold(args.checkpoint), args.precision)
+    metadata = export_metadata(model, preprocess, validation_threshold(args.checkpoint),
+                               args.precision)
     frames = []
     if args.calibration:
-        from roar_lab.export.quantize import calibration_inputs  # needs onnxruntime
-
         episodes = [path for root in args.calibration for path in list_episodes(root)]
-        frames = list(calibration_inputs(model, DetectorConfig(preprocess=preprocess), episodes,
+        frames = list(calibration_inputs(model, DetectorConfig(preprocess=preprocess),
+                                         episode_runs(episodes, args.calibration_frames),
                                          args.calibration_frames))
         if not frames:
             print(f"error: no usable frame in {', '.join(map(str, args.calibration))}",

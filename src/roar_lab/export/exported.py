@@ -1,7 +1,7 @@
 """An exported step file loaded back as a step model: ONNX Runtime for `.onnx`, torch for `.pt2`.
 
-`ExportedStepModel` has what the Detector reads of a StepModel (`inputs`, `is_recurrent`,
-`consumes_occlusion_labels`, `horizon`, `initial_state`, `step`), so the Detector runs an exported
+`ExportedStepModel` has what the Detector reads of a StepModel (its `StepShape`, `horizon`,
+`initial_state`, `step`), so the Detector runs an exported
 file exactly as it runs the eager model. The file's metadata (`METADATA_KEY`, JSON) says what the
 model is and how its inputs were pre-processed.
 """
@@ -16,7 +16,7 @@ import numpy as np
 import torch
 
 from roar_lab.data.preprocess import PreprocessConfig
-from roar_lab.models.interface import StepInputs, StepOutputs
+from roar_lab.models.interface import StepInputs, StepOutputs, StepShape
 
 METADATA_KEY = "roar_lab"
 FORMAT_VERSION = 1
@@ -47,7 +47,7 @@ def read_metadata(path: str | Path) -> dict[str, Any]:
     return json.loads(props[METADATA_KEY])
 
 
-class ExportedStepModel:
+class ExportedStepModel(StepShape):
     """An exported step (the recurrent state an explicit input and output) as a step model."""
 
     def __init__(self, path: str | Path, threads: int | None = None):
@@ -62,14 +62,6 @@ class ExportedStepModel:
         self.preprocess = PreprocessConfig(**self.metadata["preprocess"])
         self._run = _onnx_runner(self.path, threads) if self.path.suffix == ".onnx" \
             else _torch_runner(self.path)
-
-    @property
-    def is_recurrent(self) -> bool:
-        return self.state_size > 0
-
-    @property
-    def consumes_occlusion_labels(self) -> bool:
-        return "occlusion_labels" in self.inputs
 
     def eval(self) -> "ExportedStepModel":
         return self

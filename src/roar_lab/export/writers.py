@@ -91,10 +91,10 @@ def example_inputs(model: StepModel, preprocess: PreprocessConfig, batch: int = 
     return tuple(tensors)
 
 
-def export_metadata(model: StepModel, model_name: str, preprocess: PreprocessConfig,
-                    val_threshold: float | None, precision: str) -> dict[str, Any]:
+def export_metadata(model: StepModel, preprocess: PreprocessConfig, val_threshold: float | None,
+                    precision: str) -> dict[str, Any]:
     """What the exported file says of itself (exported.read_metadata)."""
-    return {"format_version": FORMAT_VERSION, "model": model_name,
+    return {"format_version": FORMAT_VERSION, "model": type(model).__name__,
             "inputs": list(model.inputs),
             "outputs": list(step_output_names(model, DEPLOYED_OUTPUTS)),
             "horizon": model.horizon, "state_size": model.state_size,

@@ -120,24 +120,18 @@ class StepOutputs:
         return StepOutputs(**_map_tensors(self._init_values(), lambda t: t.unflatten(0, (batch, length))))
 
 
-class StepModel(nn.Module):
-    """Base of every model. Subclasses set the attributes below and write ``encode`` and ``fuse``.
+class StepShape:
+    """What a step model reads and gives, as its callers see it (a StepModel, or an exported file
+    loaded back by roar_lab.export).
 
     inputs: the StepInputs fields ``step`` reads (besides ``state``).
     state_size: width of the recurrent state; 0 for a stateless model.
     occlusion_sensors: sensors whose occlusion the model predicts (columns of occlusion_logits).
-    attention_tokens: names of the tokens of ``StepOutputs.attention``.
-    camera_trunk: the frozen ``CameraTrunk``.
     """
 
     inputs: tuple[str, ...] = ()
     state_size: int = 0
     occlusion_sensors: tuple[str, ...] = ()
-    attention_tokens: tuple[str, ...] = ()
-
-    def __init__(self, horizon: int):
-        super().__init__()
-        self.horizon = horizon
 
     @property
     def is_recurrent(self) -> bool:
@@ -152,6 +146,21 @@ class StepModel(nn.Module):
     @property
     def predicts_occlusion(self) -> bool:
         return bool(self.occlusion_sensors)
+
+
+class StepModel(StepShape, nn.Module):
+    """Base of every model. Subclasses set the attributes below (and StepShape's) and write
+    ``encode`` and ``fuse``.
+
+    attention_tokens: names of the tokens of ``StepOutputs.attention``.
+    camera_trunk: the frozen ``CameraTrunk``.
+    """
+
+    attention_tokens: tuple[str, ...] = ()
+
+    def __init__(self, horizon: int):
+        super().__init__()
+        self.horizon = horizon
 
     def encode(self, inputs: StepInputs) -> tuple[dict[str, Tensor], dict[str, Tensor]]:
         """Per-frame features and per-frame auxiliary losses of a batch of frames."""
