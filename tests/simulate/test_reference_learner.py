@@ -42,3 +42,13 @@ def test_both_variants_fit_and_score_the_test_split(split_features):
     history = ReferenceLearner("history").fit(split_features["train"])
     np.testing.assert_array_equal(history.predict(split_features["test"]),
                                   results["history"].scores)  # deterministic for a seed
+
+
+def test_early_stopping_holds_out_whole_episodes(split_features):
+    episodes = split_features["train"]
+    fitted, held_out = ReferenceLearner(seed=3)._split(episodes)
+    assert held_out and fitted
+    assert len(fitted) + len(held_out) == len(episodes)
+    assert not {id(e) for e in fitted} & {id(e) for e in held_out}
+    with pytest.raises(ValueError, match="at least 2 training episodes"):
+        ReferenceLearner().fit(episodes[:1])

@@ -199,31 +199,49 @@ def design_matrix(episodes: list[EpisodeFeatures], variant: str) -> np.ndarray:
 
 @dataclass
 class ReferenceLearner:
-    """One gradient-boosted classifier per horizon step."""
+    """One gradient-boosted classifier per horizon step.
+
+    Early stopping watches whole held-out training episodes (``validation_fraction`` of them,
+    drawn with ``seed``), as the networks' validation split does: frames drawn at random from
+    the same episodes as the fitted ones would score a memorised episode as a good fit.
+    """
 
     variant: str = "history"
     max_iter: int = 300
     learning_rate: float = 0.08
     max_leaf_nodes: int = 31
+    validation_fraction: float = 0.15
     seed: int = 0
     models: list = field(default_factory=list)
 
     def fit(self, episodes: list[EpisodeFeatures]) -> "ReferenceLearner":
         from sklearn.ensemble import HistGradientBoostingClassifier
 
-        inputs = design_matrix(episodes, self.variant)
-        labels = np.concatenate([e.failure for e in episodes])
+        fitted, held_out = self._split(episodes)
+        inputs, held_out_inputs = (design_matrix(part, self.variant) for part in (fitted, held_out))
+        labels = np.concatenate([e.failure for e in fitted])
+        held_out_labels = np.concatenate([e.failure for e in held_out])
         self.models = []
         for step in range(labels.shape[1]):
             model = HistGradientBoostingClassifier(
                 max_iter=self.max_iter, learning_rate=self.learning_rate,
-                max_leaf_nodes=self.max_leaf_nodes, early_stopping=True,
-                validation_fraction=0.15, n_iter_no_change=20, random_state=self.seed)
+                max_leaf_nodes=self.max_leaf_nodes, early_stopping=True, n_iter_no_change=20,
+                random_state=self.seed)
             column = labels[:, step]
             if column.min() == column.max():
                 raise ValueError(f"horizon step {step}: the training labels are all {column[0]}")
-            self.models.append(model.fit(inputs, column))
+            self.models.append(model.fit(inputs, column, X_val=held_out_inputs,
+                                         y_val=held_out_labels[:, step]))
         return self
+
+    def _split(self, episodes: list[EpisodeFeatures]):
+        """(fitted, held out) episodes; at least one of each."""
+        if len(episodes) < 2:
+            raise ValueError("the reference learner needs at least 2 training episodes "
+                             "(one is held out for early stopping)")
+        order = np.random.default_rng(self.seed).permutation(len(episodes))
+        held = min(max(round(self.validation_fraction * len(episodes)), 1), len(episodes) - 1)
+        return [episodes[i] for i in order[held:]], [episodes[i] for i in order[:held]]
 
     def predict(self, episodes: list[EpisodeFeatures]) -> np.ndarray:
         """(frames, horizon) failure probabilities, episodes concatenated in order."""
