@@ -27,17 +27,13 @@ import time
 from pathlib import Path
 
 import torch
-from hydra import compose, initialize_config_dir
 
 from roar_lab.build import datamodule_from_config, model_from_config, task_from_config
+from roar_lab.configs import compose_config
 from roar_lab.engine import seed_everything
 
-CONF = Path(__file__).resolve().parents[2] / "conf"
-
-
 def compose_train(*overrides: str):
-    with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
-        return compose(config_name="train", overrides=list(overrides))
+    return compose_config("train", overrides)
 
 
 def simulated_episodes(work: Path) -> Path:

@@ -6,6 +6,7 @@ dot-file temporary (named after its process, so a later run can tell it is stale
 
 from __future__ import annotations
 
+import json
 import os
 from contextlib import contextmanager
 from pathlib import Path
@@ -61,6 +62,11 @@ def write_bytes_atomic(path: str | Path, data: bytes) -> None:
 
 def write_text_atomic(path: str | Path, text: str) -> None:
     write_bytes_atomic(path, text.encode("utf-8"))
+
+
+def write_json_atomic(path: str | Path, payload: dict) -> None:
+    """``payload`` as indented, key-sorted JSON."""
+    write_text_atomic(path, json.dumps(payload, indent=2, sort_keys=True) + "\n")
 
 
 def remove_stale_temporaries(folder: str | Path, name: str = "*") -> list[Path]:

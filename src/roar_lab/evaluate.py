@@ -15,11 +15,12 @@ import hydra
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
+from roar_lab.atomic import write_json_atomic
 from roar_lab.build import datamodule_from_config
 from roar_lab.checkpoints import load_task
+from roar_lab.configs import CONFIG_PATH
 from roar_lab.eval.metrics import best_f1_threshold, score
 from roar_lab.eval.runner import run_episodes
-from roar_lab.train import write_json_atomic
 
 
 def evaluate(checkpoint: str | Path, data_root: str | None = None, reset_state: bool = False,
@@ -47,7 +48,7 @@ def evaluate(checkpoint: str | Path, data_root: str | None = None, reset_state: 
     return scores
 
 
-@hydra.main(version_base="1.3", config_path="../../conf", config_name="evaluate")
+@hydra.main(version_base="1.3", config_path=CONFIG_PATH, config_name="evaluate")
 def main(cfg: DictConfig) -> None:
     scores = evaluate(cfg.checkpoint, cfg.data.root, cfg.reset_state, cfg.device)
     checkpoint = Path(scores["checkpoint"])

@@ -8,7 +8,6 @@ last.ckpt), `metrics.jsonl` / `metrics.csv`, and `scores.json` (final validation
 
 from __future__ import annotations
 
-import json
 import os
 from pathlib import Path
 
@@ -17,8 +16,9 @@ import torch
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
-from roar_lab.atomic import write_text_atomic
+from roar_lab.atomic import write_json_atomic
 from roar_lab.build import datamodule_from_config, model_from_config, task_from_config
+from roar_lab.configs import CONFIG_PATH
 from roar_lab.data.datamodule import EpisodeDataModule
 from roar_lab.engine import EarlyStopping, ModelCheckpoint, Trainer, seed_everything
 from roar_lab.viz.callback import diagnostics_from_config
@@ -42,10 +42,6 @@ def make_trainer(cfg: DictConfig, run_dir: Path, data: EpisodeDataModule) -> Tra
                    limit_train_batches=settings.limit_train_batches or 1.0,
                    limit_val_batches=settings.limit_val_batches or 1.0,
                    resume=settings.resume, enable_progress_bar=settings.enable_progress_bar)
-
-
-def write_json_atomic(path: Path, payload: dict) -> None:
-    write_text_atomic(path, json.dumps(payload, indent=2, sort_keys=True))
 
 
 def train(cfg: DictConfig, run_dir: Path) -> dict[str, float]:
@@ -80,7 +76,7 @@ def print_scores(scores: dict) -> None:
         print(f"f1: {scores['test/f1']:.4f}")
 
 
-@hydra.main(version_base="1.3", config_path="../../conf", config_name="train")
+@hydra.main(version_base="1.3", config_path=CONFIG_PATH, config_name="train")
 def main(cfg: DictConfig) -> float:
     run_dir = Path(HydraConfig.get().runtime.output_dir)
     scores = train(cfg, run_dir)

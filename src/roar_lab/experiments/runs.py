@@ -17,19 +17,15 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import torch
-from hydra import compose, initialize_config_dir
-from hydra.core.global_hydra import GlobalHydra
 from omegaconf import DictConfig, OmegaConf
 
 from roar_lab.build import data_settings, datamodule_from_config, model_from_config
 from roar_lab.checkpoints import load_model
+from roar_lab.configs import compose_config
 from roar_lab.data.episode import list_episodes
 from roar_lab.data.windows import read_episode_info
 from roar_lab.experiments.workspace import Workspace
 from roar_lab.viz.review import ReviewModel
-
-CONF_DIR = Path(__file__).resolve().parents[3] / "conf"
-
 
 @dataclass(frozen=True, order=True)
 class RunKey:
@@ -75,9 +71,7 @@ def data_overrides(workspace: Workspace) -> list[str]:
 
 def compose_train_config(overrides: list[str]) -> DictConfig:
     """The training configuration `python -m roar_lab.train OVERRIDES` would run."""
-    GlobalHydra.instance().clear()
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        return compose(config_name="train", overrides=overrides)
+    return compose_config("train", overrides)
 
 
 def build_feature_cache(workspace: Workspace, seeds: list[int]) -> None:

@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from pathlib import Path
 
 from omegaconf import OmegaConf
 
-SCALE_DIR = Path(__file__).resolve().parents[3] / "conf" / "scale"
+from roar_lab.configs import config_files
+
 
 
 @dataclass(frozen=True)
@@ -39,14 +39,15 @@ class Scale:
 
 
 def scale_names() -> list[str]:
-    return sorted(path.stem for path in SCALE_DIR.glob("*.yaml"))
+    return sorted(entry.name.removesuffix(".yaml") for entry in config_files().joinpath("scale").iterdir()
+                  if entry.name.endswith(".yaml"))
 
 
 def load_scale(name: str) -> Scale:
-    path = SCALE_DIR / f"{name}.yaml"
-    if not path.exists():
+    path = config_files().joinpath("scale", f"{name}.yaml")
+    if not path.is_file():
         raise ValueError(f"--scale {name}: no {path}; known scales: {', '.join(scale_names())}")
-    values = OmegaConf.to_container(OmegaConf.load(path), resolve=True)
+    values = OmegaConf.to_container(OmegaConf.create(path.read_text()), resolve=True)
     try:
         return Scale(name=name, simulator_preset=values["simulator"]["preset"],
                      simulator_seed=int(values["simulator"]["seed"]),
