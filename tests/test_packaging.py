@@ -33,7 +33,7 @@ def test_every_package_is_listed_in_pyproject():
 def wheel_python(tmp_path_factory):
     """The python of a fresh virtual environment holding only the built wheel."""
     work = tmp_path_factory.mktemp("wheel")
-    subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation",
+    subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps",
                     "-q", "-w", str(work / "dist"), str(ROOT)], check=True, capture_output=True)
     wheel, = (work / "dist").glob("roar_lab-*.whl")
     subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(work / "venv")], check=True)

@@ -6,6 +6,7 @@ configuration rebuilds exactly the model that was trained.
 
 from __future__ import annotations
 
+import hashlib
 import inspect
 from pathlib import Path
 
@@ -46,20 +47,42 @@ def model_from_config(cfg: DictConfig) -> StepModel:
 
 # Settings that may change between a run and its resumption or evaluation: not part of hparams.
 RUN_ONLY_KEYS = ("trainer", "evaluate", "torch_threads", "callbacks")
+# What defines the model and the data it was trained on: a checkpoint resumes or loads only where
+# these match. The rest of the hparams (data.root, batch_size, num_workers, the optimiser, the
+# trunk's path) is a record: moving an experiments folder keeps its runs resumable.
+MODEL_DEFINING_HPARAMS = (
+    "model", "ablation", "horizon", "seed", "loss", "camera_trunk_sha256",
+    "data.preprocess", "data.window_length", "data.window_stride", "data.val_fraction",
+    "data.normal_per_anomalous", "data.flip_anomalous",
+)
 
 
 def run_hparams(cfg: DictConfig) -> dict:
-    """What a checkpoint records and must match on resume: everything that defines the model,
-    its data and its optimisation (not the trainer's limits or the evaluation options)."""
+    """What a checkpoint records: the configuration that defines the model, its data and its
+    optimisation (not the trainer's limits or the evaluation options), and the camera trunk by
+    its content hash."""
     values = OmegaConf.to_container(cfg, resolve=True)
-    return {key: value for key, value in values.items() if key not in RUN_ONLY_KEYS}
+    hparams = {key: value for key, value in values.items() if key not in RUN_ONLY_KEYS}
+    hparams["camera_trunk_sha256"] = file_sha256(cfg.camera_trunk) if cfg.get("camera_trunk") \
+        else None
+    return hparams
+
+
+def file_sha256(path: str | Path) -> str:
+    digest = hashlib.sha256()
+    with open(path, "rb") as file:
+        for block in iter(lambda: file.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
 
 
 def task_from_config(cfg: DictConfig, model: StepModel, hparams: dict | None = None) -> AnomalyTask:
-    return AnomalyTask(model, LossWeights(**cfg.loss),
+    task = AnomalyTask(model, LossWeights(**cfg.loss),
                        OptimizerSettings(lr=cfg.optimizer.lr, weight_decay=cfg.optimizer.weight_decay),
                        reset_state=cfg.get("evaluate", {}).get("reset_state", False),
                        hparams=run_hparams(cfg) if hparams is None else hparams)
+    task.checked_hparams = MODEL_DEFINING_HPARAMS
+    return task
 
 
 def data_settings(cfg: DictConfig) -> DataSettings:

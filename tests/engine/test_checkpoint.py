@@ -8,7 +8,7 @@ from torch import nn
 
 from engine.toys import ToyData, ToyModule, make_module, make_trainer
 from roar_lab.engine import CheckpointMismatchError, load_checkpoint, load_module_weights
-from roar_lab.engine.checkpoint import check_plain, write_atomic
+from roar_lab.engine.checkpoint import check_plain, hparam_differences, write_atomic
 
 KEYS = {"format", "module_class", "hparams", "state_dict", "optimizer", "lr_scheduler",
         "grad_scaler", "epoch", "global_step", "should_stop", "callbacks", "rng"}
@@ -104,3 +104,14 @@ def test_writes_are_atomic(tmp_path, monkeypatch):
         write_atomic(b"new", path)
     assert path.read_bytes() == b"old"
     assert [p.name for p in tmp_path.iterdir()] == ["last.ckpt"]
+
+
+def test_only_the_checked_hparams_must_match():
+    saved = {"model": {"name": "roar", "hidden": 8}, "data": {"root": "/a", "window_length": 8}}
+    moved = {"model": {"name": "roar", "hidden": 8}, "data": {"root": "/b", "window_length": 8}}
+    checked = ("model", "data.window_length")
+    assert hparam_differences(saved, moved, checked) == []
+    assert hparam_differences(saved, moved) == ["hparam data.root: checkpoint '/a', model '/b'"]
+    other = {**moved, "model": {"name": "roar", "hidden": 16}}
+    assert hparam_differences(saved, other, checked) == [
+        "hparam model.hidden: checkpoint 8, model 16"]

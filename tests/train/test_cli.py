@@ -2,6 +2,7 @@
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 
@@ -54,12 +55,14 @@ def test_evaluate_reproduces_the_training_test_scores(sweep, tiny_episodes):
     assert "pr_auc: " in reset.stdout
 
 
-def test_resume_continues_from_the_last_checkpoint(sweep, tiny_episodes):
+def test_resume_continues_from_the_last_checkpoint(sweep, tiny_episodes, tmp_path):
+    """...after the episodes moved and with other batch sizes: those are recorded, not checked."""
     run_dir = sweep[0] / "0_paad_none_seed0"
     assert load_checkpoint(run_dir / "checkpoints" / "last.ckpt")["epoch"] == 1
+    moved = shutil.copytree(tiny_episodes, tmp_path / "moved")
     run("-m", "roar_lab.train", "model=paad", "seed=0", "trainer=smoke", "trainer.max_epochs=2",
-        "trainer.resume=true", f"data.root={tiny_episodes}", f"hydra.run.dir={run_dir}",
-        cwd=run_dir)
+        "trainer.resume=true", f"data.root={moved}", "data.batch_size=4",
+        "data.eval_chunk_length=16", f"hydra.run.dir={run_dir}", cwd=run_dir)
     assert load_checkpoint(run_dir / "checkpoints" / "last.ckpt")["epoch"] == 2
     epochs = [json.loads(line)["epoch"] for line in
               (run_dir / "metrics.jsonl").read_text().splitlines()]
@@ -74,6 +77,16 @@ def test_wrong_model_for_a_checkpoint_is_a_clear_error(sweep, tiny_episodes):
                             cwd=run_dir)
     assert result.returncode != 0
     assert "does not fit the model" in result.stderr and "hparam model.name" in result.stderr
+
+
+def test_resume_refuses_other_training_windows(sweep, tiny_episodes):
+    run_dir = sweep[0] / "1_roar_none_seed0"
+    result = subprocess.run([sys.executable, "-m", "roar_lab.train", "model=roar", "seed=0",
+                             "trainer=smoke", "trainer.resume=true", "data.window_length=4",
+                             f"data.root={tiny_episodes}", f"hydra.run.dir={run_dir}"],
+                            capture_output=True, text=True, cwd=run_dir)
+    assert result.returncode != 0
+    assert "hparam data.window_length: checkpoint 8, model 4" in result.stderr
 
 
 def test_two_process_ddp_training_on_cpu(tiny_episodes, tmp_path):

@@ -101,7 +101,8 @@ def load_module_weights(module: nn.Module, checkpoint: dict, source: str = "chec
     differing hparams (the module class is named too when it differs).
     """
     problems = weight_differences(module.state_dict(), checkpoint["state_dict"])
-    problems += hparam_differences(checkpoint.get("hparams", {}), getattr(module, "hparams", {}))
+    problems += hparam_differences(checkpoint.get("hparams", {}), getattr(module, "hparams", {}),
+                                   getattr(module, "checked_hparams", None))
     if problems:
         if checkpoint.get("module_class") != class_path(module):
             problems.append(f"module class: checkpoint {checkpoint.get('module_class')}, "
@@ -126,13 +127,18 @@ def weight_differences(expected: dict, saved: dict) -> list[str]:
     return problems
 
 
-def hparam_differences(saved: dict, current: dict) -> list[str]:
-    """One line per hyper-parameter (dotted path) whose saved and current values differ."""
+def hparam_differences(saved: dict, current: dict,
+                       checked: tuple[str, ...] | None = None) -> list[str]:
+    """One line per hyper-parameter (dotted path) whose saved and current values differ; with
+    ``checked``, only the keys equal to or below one of those dotted paths."""
     saved_flat, current_flat = _flatten(saved), _flatten(current)
+    keys = sorted(saved_flat.keys() | current_flat.keys(), key=str)
+    if checked is not None:
+        keys = [key for key in keys if any(str(key) == name or str(key).startswith(f"{name}.")
+                                           for name in checked)]
     return [f"hparam {key}: checkpoint {saved_flat.get(key, '<absent>')!r}, "
             f"model {current_flat.get(key, '<absent>')!r}"
-            for key in sorted(saved_flat.keys() | current_flat.keys(), key=str)
-            if saved_flat.get(key, _ABSENT) != current_flat.get(key, _ABSENT)]
+            for key in keys if saved_flat.get(key, _ABSENT) != current_flat.get(key, _ABSENT)]
 
 
 

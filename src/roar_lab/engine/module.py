@@ -23,7 +23,9 @@ if TYPE_CHECKING:
 class Module(nn.Module):
     """Base class of trainable models.
 
-    ``hparams`` (a plain dict) is saved into checkpoints and must match when one is loaded.
+    ``hparams`` (a plain dict) is saved into checkpoints. When one is loaded, the hparams named by
+    ``checked_hparams`` (dotted keys or prefixes of them; None: all) must match; the rest is a
+    record (paths, worker counts, batch sizes may change between a run and its resumption).
     ``sharded_evaluation = True`` makes validation, test and predict data sharded across ranks
     under DDP (the module then gathers what it needs with :meth:`all_gather`); by default every rank
     evaluates all of it.
@@ -34,6 +36,7 @@ class Module(nn.Module):
     def __init__(self) -> None:
         super().__init__()
         self.hparams: dict = {}
+        self.checked_hparams: tuple[str, ...] | None = None
         self._trainer: Trainer | None = None
 
     def __getstate__(self) -> dict:
