@@ -41,7 +41,7 @@ def make_trainer(cfg: DictConfig, run_dir: Path, data: EpisodeDataModule) -> Tra
                    check_val_every_n_epoch=settings.check_val_every_n_epoch,
                    limit_train_batches=settings.limit_train_batches or 1.0,
                    limit_val_batches=settings.limit_val_batches or 1.0,
-                   resume=settings.resume, enable_progress_bar=settings.enable_progress_bar)
+                   enable_progress_bar=settings.enable_progress_bar)
 
 
 def train(cfg: DictConfig, run_dir: Path) -> dict[str, float]:
@@ -53,7 +53,7 @@ def train(cfg: DictConfig, run_dir: Path) -> dict[str, float]:
     task = task_from_config(cfg, model)
     data = datamodule_from_config(cfg, model)
     trainer = make_trainer(cfg, run_dir, data)
-    trainer.fit(task, data)
+    trainer.fit(task, data, ckpt_path="last" if cfg.trainer.resume else None)
     best = "best" if (run_dir / "checkpoints" / "best.ckpt").exists() else "last"
     scores = {key: value for key, value in trainer.validate(task, data, ckpt_path=best).items()
               if key.startswith("val/")}

@@ -39,7 +39,7 @@ def resume_matches(out: Path) -> bool:
     module, trainer, data = resume_run(out / "interrupted", max_epochs=1)
     trainer.fit(module, data)
     module, trainer, data = resume_run(out / "interrupted", max_epochs=2, resume=True)
-    trainer.fit(module, data)
+    trainer.fit(module, data, ckpt_path="last")
     return all(torch.equal(expected[key], value) for key, value in weights_of(module).items())
 
 

@@ -32,7 +32,7 @@ def test_checkpoint_holds_the_run_state_and_loads_with_weights_only(trained_run)
     assert checkpoint["lr_scheduler"]["last_epoch"] == 2
     assert checkpoint["grad_scaler"] is None
     assert set(checkpoint["callbacks"]) == {"MetricsLogger",
-                                            "ModelCheckpoint{monitor=None, mode='max'}"}
+                                            "ModelCheckpoint{monitor=None, mode='min'}"}
     (rng,) = checkpoint["rng"]
     assert set(rng) >= {"torch", "numpy", "python"}
     for key, value in module.state_dict().items():

@@ -8,7 +8,7 @@ import torch
 from torch import nn
 
 from engine.toys import ToyData, ToyModule, make_module, make_trainer
-from roar_lab.engine import Callback, Module
+from roar_lab.engine import Callback, EarlyStopping, Module, ModelCheckpoint
 
 
 class HookRecorder(ToyModule):
@@ -77,6 +77,60 @@ def test_hooks_run_in_order_with_train_and_eval_modes(tmp_path):
     assert module.calls == ["on_test_epoch_start", ("test_step", False, False), "on_test_epoch_end",
                             ("predict_step", False, False)]
     assert data.stages == ["fit", "test", "predict"]
+
+
+class CallOrder(Callback):
+    """Records where a callback's hooks fall among the module's."""
+
+    def __init__(self, calls, monitoring=False):
+        self.calls, self.monitoring = calls, monitoring
+        self.tag = "monitor" if monitoring else "callback"
+
+    def on_fit_start(self, trainer, module):
+        self.calls.append(f"{self.tag}:on_fit_start")
+
+    def on_train_epoch_end(self, trainer, module):
+        self.calls.append(f"{self.tag}:on_train_epoch_end")
+
+    def on_validation_epoch_end(self, trainer, module):
+        self.calls.append(f"{self.tag}:on_validation_epoch_end")
+
+    def on_validation_end(self, trainer, module):
+        self.calls.append(f"{self.tag}:on_validation_end")
+
+
+def test_callbacks_run_before_the_module_and_monitors_after_it(tmp_path):
+    """Lightning's order: a callback's hook, then the module's; at a training epoch's end, the
+    monitoring callbacks (checkpoints, early stopping, loggers) come after the module."""
+    module = HookRecorder()
+    callbacks = [CallOrder(module.calls, monitoring=True), CallOrder(module.calls)]
+    trainer = make_trainer(tmp_path, max_epochs=1, callbacks=callbacks)
+    trainer.fit(module, ToyData(batch_size=16, train_size=16, val_size=16))
+    hooks = [call if isinstance(call, str) else call[0] for call in module.calls]
+    hooks = [hook for hook in hooks if not hook.endswith("_step")]
+    assert hooks == ["monitor:on_fit_start", "callback:on_fit_start", "on_fit_start",
+                     "on_train_epoch_start", "on_validation_epoch_start",
+                     "monitor:on_validation_epoch_end", "callback:on_validation_epoch_end",
+                     "on_validation_epoch_end", "monitor:on_validation_end",
+                     "callback:on_validation_end", "callback:on_train_epoch_end",
+                     "on_train_epoch_end", "monitor:on_train_epoch_end", "on_fit_end"]
+
+
+def test_monitors_default_to_min_as_in_lightning():
+    assert ModelCheckpoint(monitor="val/loss").mode == "min"
+    assert EarlyStopping(monitor="val/loss").mode == "min"
+
+
+def test_fit_resumes_from_a_named_checkpoint_file(tmp_path):
+    trainer = make_trainer(tmp_path / "first", max_epochs=1)
+    trainer.fit(make_module(), ToyData())
+    saved = tmp_path / "first" / "checkpoints" / "last.ckpt"
+    resumed = make_trainer(tmp_path / "second", max_epochs=2)
+    resumed.fit(make_module(), ToyData(), ckpt_path=saved)
+    assert resumed.current_epoch == 2 and resumed.global_step == 2 * trainer.global_step
+    with pytest.raises(FileNotFoundError, match="no such checkpoint"):
+        make_trainer(tmp_path / "third").fit(make_module(), ToyData(),
+                                              ckpt_path=tmp_path / "missing.ckpt")
 
 
 class WeightedLogger(ToyModule):

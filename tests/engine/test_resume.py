@@ -20,7 +20,7 @@ def uninterrupted(root, num_workers=0):
 
 def resumed(root, num_workers=0):
     module, trainer, data = resume_run(root, num_workers=num_workers, resume=True)
-    trainer.fit(module, data)
+    trainer.fit(module, data, ckpt_path="last")
     return module, trainer
 
 
@@ -86,7 +86,7 @@ def test_resuming_a_finished_run_trains_no_further(tmp_path):
 def test_resume_without_a_checkpoint_starts_afresh(tmp_path):
     module, trainer, data = resume_run(tmp_path, resume=True, max_epochs=1)
     with pytest.warns(UserWarning, match="does not exist: training from the start"):
-        trainer.fit(module, data)
+        trainer.fit(module, data, ckpt_path="last")
     assert trainer.current_epoch == 1
 
 
@@ -95,4 +95,4 @@ def test_resume_into_another_configuration_is_an_error(tmp_path):
     trainer.fit(module, data)
     other = ToyModule(hidden=8, dropout=0.5)
     with pytest.raises(CheckpointMismatchError, match="hparam dropout: checkpoint 0.3, model 0.5"):
-        make_trainer(tmp_path, resume=True).fit(other, data)
+        make_trainer(tmp_path).fit(other, data, ckpt_path="last")

@@ -141,18 +141,20 @@ def make_trainer(root, **kwargs):
     return Trainer(**options)
 
 
-def resume_run(root, num_workers: int = 0, callbacks=(), **trainer_options):
+def resume_run(root, num_workers: int = 0, callbacks=(), resume: bool = False,
+               **trainer_options):
     """The run the resume tests interrupt: dropout, noisy inputs, Adam, StepLR, monitored callbacks.
 
-    Returns (module, trainer) before fitting; the module's initial weights differ from the
-    reference's (seed 11) so that only a restored checkpoint can make the runs agree.
+    Returns (module, trainer, data) before fitting; with ``resume`` (the caller fits with
+    ``ckpt_path="last"``) the module's initial weights differ from the reference's (seed 11) so
+    that only a restored checkpoint can make the runs agree.
     """
     from roar_lab.engine import EarlyStopping, ModelCheckpoint
 
     callbacks = [ModelCheckpoint(monitor="val/pr_auc", mode="max"),
                  EarlyStopping(monitor="val/loss", patience=10), *callbacks]
     options = {"max_epochs": 4, "seed": 7, "log_every_n_steps": 3, **trainer_options}
-    module = make_module(seed=11 if options.get("resume") else 0, dropout=0.3)
+    module = make_module(seed=11 if resume else 0, dropout=0.3)
     return module, make_trainer(root, callbacks=callbacks, **options), ToyData(noise=0.2,
                                                                                num_workers=num_workers)
 

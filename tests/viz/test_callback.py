@@ -37,9 +37,9 @@ def fit(root, run_dir, config, epochs=1, val_fraction=0.15, resume=False):
     data = EpisodeDataModule(settings, None)
     task = AnomalyTask(CountingModel(), LossWeights(), OptimizerSettings())
     trainer = Trainer(max_epochs=epochs, accelerator="cpu", default_root_dir=run_dir,
-                      enable_progress_bar=False, resume=resume,
+                      enable_progress_bar=False,
                       callbacks=[TrainingDiagnostics(config, data)])
-    trainer.fit(task, data)
+    trainer.fit(task, data, ckpt_path="last" if resume else None)
     trainer.validate(task, data)  # a standalone validation logs nothing
     return data, run_dir / config.file_name
 

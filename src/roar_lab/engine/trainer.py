@@ -46,7 +46,6 @@ class Trainer:
     log_every_n_steps: how often step values reach the loggers.
     check_val_every_n_epoch: validate after every n-th training epoch.
     limit_train_batches / limit_val_batches: an int (batches) or a float (fraction) per epoch.
-    resume: continue from ``<checkpoint dir>/last.ckpt`` when it exists.
     find_unused_parameters: passed to DistributedDataParallel (for models whose step leaves some
         trainable parameters unused).
     """
@@ -57,7 +56,7 @@ class Trainer:
                  default_root_dir: str | Path = ".", seed: int = 0, deterministic: bool = True,
                  log_every_n_steps: int = 50, check_val_every_n_epoch: int = 1,
                  limit_train_batches: int | float = 1.0, limit_val_batches: int | float = 1.0,
-                 resume: bool = False, enable_progress_bar: bool = True,
+                 enable_progress_bar: bool = True,
                  find_unused_parameters: bool = False) -> None:
         if max_epochs is None and max_steps is None:
             raise ValueError("set max_epochs or max_steps")
@@ -75,7 +74,6 @@ class Trainer:
         self.check_val_every_n_epoch = check_val_every_n_epoch
         self.limit_train_batches = limit_train_batches
         self.limit_val_batches = limit_val_batches
-        self.resume = resume
         self.find_unused_parameters = find_unused_parameters
         self.env = distributed.DistributedEnv.from_environ()
         self.device = select_device(accelerator, self.env.local_rank)
@@ -135,13 +133,18 @@ class Trainer:
 
     # Entry points.
 
-    def fit(self, module: Module, datamodule: DataModule) -> None:
-        """Train ``module`` on ``datamodule``'s train split, validating on its val split."""
+    def fit(self, module: Module, datamodule: DataModule,
+            ckpt_path: str | Path | None = None) -> None:
+        """Train ``module`` on ``datamodule``'s train split, validating on its val split.
+
+        ``ckpt_path`` resumes a run: "last" (``<checkpoint dir>/last.ckpt``; a warning and a fresh
+        start when there is none yet) or a checkpoint file.
+        """
         self._start(module, datamodule, "fit")
         train_loader = self._train_loader(datamodule)
         val_loader = self._fit_val_loader(datamodule)
         self._optimization = Optimization.from_configured(module.configure_optimizers())
-        rng_states = self._load_last_checkpoint() if self.resume else None
+        rng_states = self._resume_from(ckpt_path) if ckpt_path is not None else None
         self._training_model = self._make_training_model()
         with self._reporting_exceptions():
             self._hook("on_fit_start")
@@ -208,16 +211,18 @@ class Trainer:
                 write_atomic(data, path)
         distributed.barrier()
 
-    def _load_last_checkpoint(self) -> list | None:
-        """Restore weights, optimiser, scheduler, scaler, counters and callbacks from last.ckpt.
+    def _resume_from(self, ckpt_path: str | Path) -> list | None:
+        """Restore weights, optimiser, scheduler, scaler, counters and callbacks from a checkpoint.
 
         Returns the per-rank RNG states, restored later, just before the first epoch.
         """
-        path = self.checkpoint_dir / "last.ckpt"
+        path = self.checkpoint_dir / "last.ckpt" if ckpt_path == "last" else Path(ckpt_path)
         distributed.barrier()
         if not path.is_file():
-            warnings.warn(f"resume=True but {path} does not exist: training from the start",
-                          stacklevel=3)
+            if ckpt_path != "last":
+                raise FileNotFoundError(f"fit(ckpt_path={str(ckpt_path)!r}): no such checkpoint")
+            warnings.warn(f"fit(ckpt_path='last') but {path} does not exist: training from the "
+                          "start", stacklevel=3)
             return None
         checkpoint = load_checkpoint(path)
         load_module_weights(self.module, checkpoint, source=str(path))
@@ -324,10 +329,11 @@ class Trainer:
         if val_loader is not None and self._epochs_completed % self.check_val_every_n_epoch == 0:
             self._validate_during_fit(val_loader)
         with self._logging_into("train", train_metrics):
+            self._callback_hook("on_train_epoch_end", monitoring=False)
             self.module.on_train_epoch_end()
             self._finish_epoch_metrics(train_metrics, self.data_is_sharded)
         self._optimization.step_scheduler("epoch", self.callback_metrics)
-        self._callback_hook("on_train_epoch_end")
+        self._callback_hook("on_train_epoch_end", monitoring=True)
         self.current_epoch += 1
 
     def _train_batch(self, batch: Any, batch_idx: int) -> None:
@@ -385,9 +391,9 @@ class Trainer:
                     if stage == "predict":
                         outputs.append(output)
                     self._hook(f"on_{stage}_batch_end", output, batch, batch_idx)
-            getattr(self.module, f"on_{stage}_epoch_end")()
+            self._hook(f"on_{stage}_epoch_end")
             metrics = self._finish_epoch_metrics(stage_metrics, self.data_is_sharded)
-            self._callback_hook(f"on_{stage}_epoch_end")
+        self._hook(f"on_{stage}_end")
         return metrics, outputs
 
     # Logging.
@@ -451,13 +457,15 @@ class Trainer:
     # Hooks.
 
     def _hook(self, name: str, *args: Any) -> None:
-        """The module's hook ``name``, then every callback's."""
-        getattr(self.module, name)(*args)
+        """Every callback's hook ``name``, then the module's (Lightning's order)."""
         self._callback_hook(name, *args)
+        getattr(self.module, name)(*args)
 
-    def _callback_hook(self, name: str, *args: Any) -> None:
+    def _callback_hook(self, name: str, *args: Any, monitoring: bool | None = None) -> None:
+        """``monitoring``: only the callbacks whose ``monitoring`` flag is that (None: all)."""
         for callback in self.callbacks:
-            getattr(callback, name)(self, self.module, *args)
+            if monitoring is None or callback.monitoring == monitoring:
+                getattr(callback, name)(self, self.module, *args)
 
     @contextmanager
     def _reporting_exceptions(self) -> Iterator[None]:

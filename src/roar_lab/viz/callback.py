@@ -77,6 +77,8 @@ def choose_episodes(infos: list[EpisodeInfo], config: DiagnosticsConfig) -> list
 class TrainingDiagnostics(Callback):
     """Logs the chosen validation episodes' predictions at each validation epoch of `fit`."""
 
+    monitoring = True  # its epoch scalars are the epoch's final metrics
+
     def __init__(self, config: DiagnosticsConfig, datamodule: EpisodeDataModule):
         self.config = config
         self.datamodule = datamodule
@@ -112,7 +114,7 @@ class TrainingDiagnostics(Callback):
         self._logger = FrameLogger(recording, FrameLoggerConfig(
             preprocess=self.datamodule.settings.preprocess))
 
-    def on_validation_epoch_end(self, trainer, module) -> None:
+    def on_validation_end(self, trainer, module) -> None:
         if trainer.stage != "fit" or self._logger is None:
             return
         if self._episodes is None:

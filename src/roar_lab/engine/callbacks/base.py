@@ -1,4 +1,4 @@
-"""``Callback``: hooks the Trainer calls at fixed points of a run, after the module's own hook."""
+"""``Callback``: hooks the Trainer calls at fixed points of a run, before the module's own hook."""
 
 from __future__ import annotations
 
@@ -14,7 +14,15 @@ class Callback:
 
     A callback with resumable state returns it from ``state_dict`` (tensors and plain Python values
     only); checkpoints store it under ``state_key`` and resuming hands it to ``load_state_dict``.
+
+    Each hook runs before the module's hook of the same name (Lightning's order), with one
+    exception: a ``monitoring`` callback (one that acts on the epoch's final metrics:
+    checkpointing, early stopping, the metrics files) runs its ``on_train_epoch_end`` after the
+    module's and after the epoch's scheduler step. The epoch's validation or test metrics are
+    final in ``on_validation_end`` / ``on_test_end``.
     """
+
+    monitoring: bool = False
 
     @property
     def state_key(self) -> str:
@@ -48,6 +56,8 @@ class Callback:
 
     def on_validation_epoch_end(self, trainer: Trainer, module: Module) -> None: ...
 
+    def on_validation_end(self, trainer: Trainer, module: Module) -> None: ...
+
     def on_test_epoch_start(self, trainer: Trainer, module: Module) -> None: ...
 
     def on_test_batch_end(self, trainer: Trainer, module: Module, outputs: Any, batch: Any,
@@ -55,9 +65,13 @@ class Callback:
 
     def on_test_epoch_end(self, trainer: Trainer, module: Module) -> None: ...
 
+    def on_test_end(self, trainer: Trainer, module: Module) -> None: ...
+
     def on_predict_epoch_start(self, trainer: Trainer, module: Module) -> None: ...
 
     def on_predict_batch_end(self, trainer: Trainer, module: Module, outputs: Any, batch: Any,
                              batch_idx: int) -> None: ...
 
     def on_predict_epoch_end(self, trainer: Trainer, module: Module) -> None: ...
+
+    def on_predict_end(self, trainer: Trainer, module: Module) -> None: ...

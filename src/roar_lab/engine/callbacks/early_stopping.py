@@ -12,6 +12,8 @@ class EarlyStopping(Callback):
     Epochs in which ``monitor`` was not logged (e.g. without validation) do not count.
     """
 
+    monitoring = True
+
     def __init__(self, monitor: str, patience: int = 3, mode: str = "min",
                  min_delta: float = 0.0) -> None:
         self.monitor = monitor

@@ -23,6 +23,8 @@ class MetricsLogger(Callback):
     Only rank 0 writes.
     """
 
+    monitoring = True  # an epoch's record holds its final metrics
+
     def __init__(self, save_dir: str | Path | None = None, tensorboard: bool = False) -> None:
         self.save_dir = Path(save_dir) if save_dir is not None else None
         self.records: list[dict] | None = None
@@ -53,12 +55,12 @@ class MetricsLogger(Callback):
         self._append(trainer, trainer.epoch_metrics)
         self._write_csv(trainer)
 
-    def on_validation_epoch_end(self, trainer, module) -> None:
+    def on_validation_end(self, trainer, module) -> None:
         if trainer.stage == "validate":
             self._append(trainer, trainer.epoch_metrics)
             self._write_csv(trainer)
 
-    def on_test_epoch_end(self, trainer, module) -> None:
+    def on_test_end(self, trainer, module) -> None:
         self._append(trainer, trainer.epoch_metrics)
         self._write_csv(trainer)
 

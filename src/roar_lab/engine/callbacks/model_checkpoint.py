@@ -16,13 +16,15 @@ class ModelCheckpoint(Callback):
 
     dirpath: folder of the files (default: ``<default_root_dir>/checkpoints``).
     monitor: epoch metric that selects ``best.ckpt`` (e.g. "val/pr_auc"); None writes no best file.
-    mode: "max" or "min", the direction in which ``monitor`` improves.
+    mode: "min" (Lightning's default) or "max", the direction in which ``monitor`` improves.
     save_last: write ``last.ckpt`` every epoch (resuming reads it).
     The Trainer runs ModelCheckpoint after the other callbacks so the states it saves are current.
     """
 
+    monitoring = True
+
     def __init__(self, dirpath: str | Path | None = None, monitor: str | None = None,
-                 mode: str = "max", save_last: bool = True) -> None:
+                 mode: str = "min", save_last: bool = True) -> None:
         self.dirpath = Path(dirpath) if dirpath is not None else None
         self.monitor = monitor
         self.mode = check_mode(mode)
