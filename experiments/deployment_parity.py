@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from roar_lab.checkpoints import load_model
+from roar_lab.trained import load_model
 from roar_lab.data.episode import EpisodeReader, list_episodes
 from roar_lab.detect import Detector
 from roar_lab.eval.metrics import average_precision

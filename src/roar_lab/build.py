@@ -12,7 +12,7 @@ from pathlib import Path
 
 from omegaconf import DictConfig, OmegaConf
 
-from roar_lab.data.datamodule import DataSettings, EpisodeDataModule
+from roar_lab.data.episode_data import DataSettings, EpisodeDataModule
 from roar_lab.data.preprocess import PreprocessConfig
 from roar_lab.models.interface import StepModel
 from roar_lab.models.registry import MODELS, build_model

@@ -17,7 +17,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from roar_lab.atomic import write_json_atomic
 from roar_lab.build import datamodule_from_config
-from roar_lab.checkpoints import load_task
+from roar_lab.trained import load_task
 from roar_lab.configs import CONFIG_PATH
 from roar_lab.eval.metrics import best_f1_threshold, score
 from roar_lab.eval.runner import run_episodes

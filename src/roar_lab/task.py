@@ -11,9 +11,10 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
+from roar_lab.data.dataset import batch_inputs
 from roar_lab.engine import Module
 from roar_lab.eval.metrics import best_f1_threshold, score
-from roar_lab.eval.runner import batch_inputs, run_chunk
+from roar_lab.eval.runner import run_chunk
 from roar_lab.models.interface import StepModel
 from roar_lab.models.loss import compute_loss
 

@@ -19,7 +19,7 @@ from omegaconf import DictConfig
 from roar_lab.atomic import write_json_atomic
 from roar_lab.build import datamodule_from_config, model_from_config, task_from_config
 from roar_lab.configs import CONFIG_PATH
-from roar_lab.data.datamodule import EpisodeDataModule
+from roar_lab.data.episode_data import EpisodeDataModule
 from roar_lab.engine import EarlyStopping, ModelCheckpoint, Trainer, seed_everything
 from roar_lab.viz.callback import diagnostics_from_config
 

@@ -4,12 +4,11 @@ import numpy as np
 import pytest
 
 from roar_lab.build import data_settings
-from roar_lab.checkpoints import load_model
+from roar_lab.trained import TrainedModel, load_model
 from roar_lab.data.episode import EpisodeReader, list_episodes
 from roar_lab.experiments.synthetic import (TrunkFeatures, occlude_clips, occlusion_sweep,
                                             select_clips)
 from roar_lab.viz.outputs import model_frame_outputs
-from roar_lab.viz.review import ReviewModel
 from roar_lab.viz.synthetic_occlusion import SyntheticOcclusion
 
 
@@ -42,7 +41,7 @@ def test_obstacle_filter_reads_the_truths_distance():
 def test_batched_sweep_equals_stepping_the_occluded_clip(trained_run):
     run_dir, episodes = trained_run
     model, cfg = load_model(run_dir)
-    entry = ReviewModel(model, data_settings(cfg).preprocess)
+    entry = TrainedModel(model, data_settings(cfg).preprocess)
     clips = select_clips(list_episodes(episodes), 6, 2, before_failure=False)
     ks = [0, 3]
     occluded = occlude_clips(clips, ks, SyntheticOcclusion(mode="dark"))
@@ -53,7 +52,7 @@ def test_batched_sweep_equals_stepping_the_occluded_clip(trained_run):
         for k_index, frames in enumerate(per_k):
             stepped = model_frame_outputs(model, frames, entry.preprocess)[-1].failure_probs
             np.testing.assert_allclose(probs[clip_index, k_index], stepped, atol=1e-5)
-    reset = occlusion_sweep({"roar": ReviewModel(model, entry.preprocess, reset_state=True)},
+    reset = occlusion_sweep({"roar": TrainedModel(model, entry.preprocess, reset_state=True)},
                             occluded)["roar"]
     assert not np.allclose(reset, probs)  # reset-state mode forgets the clear frames
     with pytest.raises(ValueError):

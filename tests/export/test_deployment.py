@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from roar_lab.checkpoints import load_model
+from roar_lab.trained import load_model
 from roar_lab.data.episode import EpisodeReader
 from roar_lab.detect import Detector
 from roar_lab.detect.__main__ import main as detect_main

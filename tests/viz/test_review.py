@@ -2,8 +2,9 @@ import numpy as np
 import pytest
 
 from detect.counting_model import CountingModel, probs_at
+from roar_lab.trained import TrainedModel
 from roar_lab.viz import FrameLogger, SelectionConfig, open_recording
-from roar_lab.viz.review import ReviewModel, log_episode_review, log_occlusion_sweep
+from roar_lab.review.episodes import log_episode_review, log_occlusion_sweep
 from viz.recordings import read_recording
 from viz.tiny_episodes import tiny_frames
 
@@ -20,7 +21,7 @@ def review_file(tmp_path, log):
 def test_selected_frames_only_with_every_model(tmp_path):
     """Labels positive from frame 5; the counting model predicts positive from frame 2."""
     frames = tiny_frames(16, failure_at=14)
-    models = {"a": ReviewModel(CountingModel()), "b": ReviewModel(CountingModel())}
+    models = {"a": TrainedModel(CountingModel()), "b": TrainedModel(CountingModel())}
     selection = SelectionConfig(context=1, top_k=3)
     ranges, (temporal, _) = review_file(tmp_path, lambda logger: log_episode_review(
         logger, "ep", frames, models, selection))
@@ -38,7 +39,7 @@ def test_selected_frames_only_with_every_model(tmp_path):
 def test_occlusion_sweep_logs_each_k_and_the_last_frame_scores(tmp_path):
     clip = tiny_frames(3)
     scores, (temporal, _) = review_file(tmp_path, lambda logger: log_occlusion_sweep(
-        logger, "ep", clip, {"m": ReviewModel(CountingModel())}, ks=(0, 2)))
+        logger, "ep", clip, {"m": TrainedModel(CountingModel())}, ks=(0, 2)))
     np.testing.assert_allclose(scores["m"], [probs_at(2).mean()] * 2, rtol=1e-6)
     occlusion = temporal["/ep/occluded_last_02/models/m/occlusion/probs"]["Scalars:scalars"]
     assert np.round(occlusion).tolist() == [[0, 0], [1, 1], [1, 1]]
@@ -50,7 +51,7 @@ def test_occlusion_sweep_logs_each_k_and_the_last_frame_scores(tmp_path):
 
 def test_reset_state_model_sits_beside_the_same_model(tmp_path):
     model = CountingModel()
-    models = {"m": ReviewModel(model), "m_reset_state": ReviewModel(model, reset_state=True)}
+    models = {"m": TrainedModel(model), "m_reset_state": TrainedModel(model, reset_state=True)}
     _, (temporal, _) = review_file(tmp_path, lambda logger: log_episode_review(
         logger, "ep", tiny_frames(4), models))
     carried = np.array(temporal["/ep/models/m/failure/probs"]["Scalars:scalars"])

@@ -19,6 +19,7 @@ from roar_lab.data.preprocess import (PreprocessConfig, colour_jitter, decode_rg
                                       flip_lidar, flip_path, flip_rgb, normalise_image,
                                       normalise_lidar, rasterise_path)
 from roar_lab.data.windows import EpisodeInfo, Window
+from roar_lab.models.interface import StepInputs
 
 INPUT_FIELDS = ("camera", "path_image", "lidar", "planned_path", "occlusion_labels")
 
@@ -151,3 +152,8 @@ class EpisodeChunkDataset(torch.utils.data.Dataset):
 def collate(samples: list[dict[str, np.ndarray]]) -> dict[str, torch.Tensor]:
     return {key: torch.from_numpy(np.stack([sample[key] for sample in samples]))
             for key in samples[0]}
+
+
+def batch_inputs(batch: dict[str, torch.Tensor], state: torch.Tensor | None = None) -> StepInputs:
+    """StepInputs of a (B, S, ...) batch from these datasets."""
+    return StepInputs(**{name: batch[name] for name in INPUT_FIELDS if name in batch}, state=state)

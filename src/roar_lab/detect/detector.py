@@ -148,13 +148,13 @@ class Detector:
                         loader: ModelLoader | None = None) -> "Detector":
         """A detector for a trained checkpoint or run folder.
 
-        `loader(path) -> (model, run config)` defaults to `roar_lab.checkpoints.load_model`. The
+        `loader(path) -> (model, run config)` defaults to `roar_lab.trained.load_model`. The
         run's pre-processing settings replace `config.preprocess`: the model sees its inputs as
         in training.
         """
         from roar_lab.build import data_settings
         if loader is None:
-            from roar_lab.checkpoints import load_model as loader
+            from roar_lab.trained import load_model as loader
         model, run_config = loader(path)
         return cls(model, dataclasses.replace(config, preprocess=data_settings(run_config).preprocess))
 

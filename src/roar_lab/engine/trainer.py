@@ -17,7 +17,7 @@ from .checkpoint import FORMAT, class_path, load_checkpoint, load_module_weights
 from .datamodule import DataModule
 from .dataloaders import batch_limit, epoch_loader, limited, set_epoch
 from .devices import select_device
-from .metrics import StageMetrics, as_float
+from .logged_metrics import StageMetrics, as_float
 from .module import Module
 from .optimization import Optimization
 from .precision import Precision

@@ -11,13 +11,8 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from roar_lab.data.dataset import INPUT_FIELDS, EpisodeChunkDataset
+from roar_lab.data.dataset import EpisodeChunkDataset, batch_inputs
 from roar_lab.models.interface import StepInputs, StepModel, StepOutputs
-
-
-def batch_inputs(batch: dict[str, torch.Tensor], state: torch.Tensor | None = None) -> StepInputs:
-    """StepInputs of a (B, S, ...) batch from the datasets."""
-    return StepInputs(**{name: batch[name] for name in INPUT_FIELDS if name in batch}, state=state)
 
 
 def run_chunk(model: StepModel, batch: dict[str, torch.Tensor], state: torch.Tensor | None,

@@ -20,12 +20,11 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 
 from roar_lab.build import data_settings, datamodule_from_config, model_from_config
-from roar_lab.checkpoints import load_model
+from roar_lab.trained import TrainedModel, load_model
 from roar_lab.configs import compose_config
 from roar_lab.data.episode import list_episodes
 from roar_lab.data.windows import read_episode_info
 from roar_lab.experiments.workspace import Workspace
-from roar_lab.viz.review import ReviewModel
 
 @dataclass(frozen=True, order=True)
 class RunKey:
@@ -168,10 +167,10 @@ def read_runs(runs: Path) -> list[RunRecord]:
                   key=lambda record: record.key)
 
 
-def load_run_model(record: RunRecord, reset_state: bool = False) -> ReviewModel:
+def load_run_model(record: RunRecord, reset_state: bool = False) -> TrainedModel:
     """A run's best checkpoint as the review runs it (its own pre-processing settings)."""
     model, cfg = load_model(record.path)
-    return ReviewModel(model, data_settings(cfg).preprocess, reset_state)
+    return TrainedModel(model, data_settings(cfg).preprocess, reset_state)
 
 
 def run_config(record: RunRecord) -> DictConfig:
@@ -179,7 +178,7 @@ def run_config(record: RunRecord) -> DictConfig:
     return OmegaConf.load(record.path / ".hydra" / "config.yaml")
 
 
-def test_episodes(record: RunRecord) -> list[Path]:
+def test_split_episodes(record: RunRecord) -> list[Path]:
     """The test episodes of the data a run was trained on, in order."""
     cfg = run_config(record)
     return [path for path in list_episodes(cfg.data.root) if read_episode_info(path).split == "test"]

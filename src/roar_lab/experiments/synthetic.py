@@ -25,7 +25,7 @@ from roar_lab.data.episode import EpisodeReader, Frame
 from roar_lab.data.feature_cache import trunk_key
 from roar_lab.data.preprocess import decode_rgb, normalise_image
 from roar_lab.eval.runner import run_chunk
-from roar_lab.viz.review import ReviewModel
+from roar_lab.trained import TrainedModel
 from roar_lab.viz.synthetic_occlusion import SyntheticOcclusion, occlude_last
 
 
@@ -80,7 +80,7 @@ class TrunkFeatures:
         self._trunk_keys: dict[int, str] = {}
 
     @torch.no_grad()
-    def of(self, entry: ReviewModel, frames: Sequence[Frame]) -> np.ndarray:
+    def of(self, entry: TrainedModel, frames: Sequence[Frame]) -> np.ndarray:
         model = entry.model
         if id(model) not in self._trunk_keys:
             self._trunk_keys[id(model)] = trunk_key(model.camera_trunk, entry.preprocess)
@@ -111,7 +111,7 @@ def occlude_clips(clips: Sequence[Clip], ks: Sequence[int], occlusion: Synthetic
     return occluded
 
 
-def _window_batch(entry: ReviewModel, frames: Sequence[Frame], features: TrunkFeatures
+def _window_batch(entry: TrainedModel, frames: Sequence[Frame], features: TrunkFeatures
                   ) -> dict[str, torch.Tensor]:
     """A (1, S, ...) batch of a clip, camera as trunk features."""
     sample = stack_frames([frame_inputs(frame, entry.preprocess, with_camera=False)
@@ -122,7 +122,7 @@ def _window_batch(entry: ReviewModel, frames: Sequence[Frame], features: TrunkFe
 
 
 @torch.no_grad()
-def occlusion_sweep(models: Mapping[str, ReviewModel], occluded: Sequence[Sequence[Sequence[Frame]]],
+def occlusion_sweep(models: Mapping[str, TrainedModel], occluded: Sequence[Sequence[Sequence[Frame]]],
                     features: TrunkFeatures | None = None) -> dict[str, np.ndarray]:
     """{model: (clips, ks, T) failure probabilities of each occluded clip's last frame}, every
     clip run as one window from the zero state (`occluded` from `occlude_clips`)."""

@@ -21,7 +21,7 @@ import torch
 
 from roar_lab.argtypes import positive_int
 from roar_lab.build import data_settings
-from roar_lab.checkpoints import load_model
+from roar_lab.trained import load_model
 from roar_lab.data.episode import list_episodes
 from roar_lab.detect.detector import DetectorConfig
 from roar_lab.export.calibration import calibration_inputs, episode_runs

@@ -14,9 +14,8 @@ from pathlib import Path
 from omegaconf import DictConfig
 
 from roar_lab.build import data_settings
-from roar_lab.checkpoints import load_model, resolve_checkpoint
+from roar_lab.trained import TrainedModel, load_model, resolve_checkpoint
 from roar_lab.review.naming import unique_names
-from roar_lab.viz.review import ReviewModel
 
 RESET_SUFFIX = "_reset_state"
 
@@ -50,8 +49,8 @@ def model_names(configs: list[DictConfig], reset_states: list[bool]) -> list[str
                          for name, seed in zip(names, seeds)])
 
 
-def load_review_models(specs: list[ModelSpec]) -> dict[str, ReviewModel]:
-    """{display name: ReviewModel} in the order given; each checkpoint file is loaded once."""
+def load_review_models(specs: list[ModelSpec]) -> dict[str, TrainedModel]:
+    """{display name: TrainedModel} in the order given; each checkpoint file is loaded once."""
     loaded: dict[Path, tuple] = {}
     files = [resolve_checkpoint(spec.path) for spec in specs]
     for path in files:
@@ -59,6 +58,6 @@ def load_review_models(specs: list[ModelSpec]) -> dict[str, ReviewModel]:
             loaded[path] = load_model(path)
     configs = [loaded[path][1] for path in files]
     names = model_names(configs, [spec.reset_state for spec in specs])
-    return {name: ReviewModel(loaded[path][0], data_settings(loaded[path][1]).preprocess,
+    return {name: TrainedModel(loaded[path][0], data_settings(loaded[path][1]).preprocess,
                               spec.reset_state)
             for name, path, spec in zip(names, files, specs)}

@@ -11,9 +11,10 @@ import rerun.blueprint as rrb
 
 from roar_lab.data.episode import EpisodeReader, Frame
 from roar_lab.review.naming import unique_names
+from roar_lab.trained import TrainedModel
 from roar_lab.viz.blueprint import ModelView, frame_blueprint
 from roar_lab.viz.frame_logger import FrameLogger
-from roar_lab.viz.review import ReviewModel, log_episode_review, log_occlusion_sweep
+from roar_lab.review.episodes import log_episode_review, log_occlusion_sweep
 from roar_lab.viz.selection import FrameRange, SelectionConfig, frames_to_show
 from roar_lab.viz.synthetic_occlusion import SyntheticOcclusion
 
@@ -64,7 +65,7 @@ def episodes_of(paths: Sequence[Path]) -> list[Episode]:
             for prefix, path, count in zip(unique_names([p.stem for p in paths]), paths, counts)]
 
 
-def review_blueprint(episodes: Sequence[Episode], models: Mapping[str, ReviewModel],
+def review_blueprint(episodes: Sequence[Episode], models: Mapping[str, TrainedModel],
                      settings: ReviewSettings) -> rrb.Blueprint:
     views = [ModelView.of(name, entry.model, entry.reset_state) for name, entry in models.items()]
     sweep = settings.sweep
@@ -73,7 +74,7 @@ def review_blueprint(episodes: Sequence[Episode], models: Mapping[str, ReviewMod
     return frame_blueprint([episode.prefix for episode in episodes], views, sweeps=sweeps)
 
 
-def review_episode(logger: FrameLogger, episode: Episode, models: Mapping[str, ReviewModel],
+def review_episode(logger: FrameLogger, episode: Episode, models: Mapping[str, TrainedModel],
                    settings: ReviewSettings) -> list[str]:
     """Log one episode's review (and sweep); return the lines to print."""
     with EpisodeReader(episode.path) as reader:
@@ -94,7 +95,7 @@ def describe_event(model: str, event: FrameRange) -> str:
 
 
 def _sweep(logger: FrameLogger, episode: Episode, frames: list[Frame],
-           models: Mapping[str, ReviewModel], sweep: SweepSettings) -> list[str]:
+           models: Mapping[str, TrainedModel], sweep: SweepSettings) -> list[str]:
     if not sweep.fits(len(frames)):
         return [f"  synthetic occlusion skipped: the clip from frame {sweep.start} has "
                 f"{sweep.clip_length(len(frames))} frames, fewer than k = {max(sweep.ks)}"]

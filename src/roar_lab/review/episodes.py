@@ -1,4 +1,4 @@
-"""The review's library side: several models on the same frames, selected frames, occlusion sweeps.
+"""The review's episodes: several models on the same frames, selected frames, occlusion sweeps.
 
 `python -m roar_lab.review` parses its arguments, builds the models and the recording, and calls
 these two functions once per episode. Each model runs with its own run's pre-processing settings,
@@ -8,16 +8,14 @@ from one checkpoint sit side by side (paper Fig. 4).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
 from typing import Mapping, Sequence
 
 import numpy as np
 import rerun as rr
 
 from roar_lab.data.episode import Frame
-from roar_lab.data.preprocess import PreprocessConfig
 from roar_lab.detect.scoring import discounted_score
-from roar_lab.models.interface import StepModel
+from roar_lab.trained import TrainedModel
 from roar_lab.viz.frame_logger import FrameLogger, entity
 from roar_lab.viz.outputs import FrameOutputs, model_frame_outputs
 from roar_lab.viz.selection import FrameRange, SelectionConfig, frames_to_show, select_frames
@@ -26,23 +24,14 @@ from roar_lab.viz.synthetic_occlusion import SyntheticOcclusion, occlude_last
 SWEEP_TIMELINE = "occluded_frames"
 
 
-@dataclass(frozen=True)
-class ReviewModel:
-    """A model as the review runs it: its run's pre-processing, optionally in reset-state mode."""
-
-    model: StepModel
-    preprocess: PreprocessConfig = field(default_factory=PreprocessConfig)
-    reset_state: bool = False
-
-
-def run_models(models: Mapping[str, ReviewModel], frames: Sequence[Frame]
+def run_models(models: Mapping[str, TrainedModel], frames: Sequence[Frame]
                ) -> dict[str, list[FrameOutputs]]:
     return {name: model_frame_outputs(entry.model, frames, entry.preprocess, entry.reset_state)
             for name, entry in models.items()}
 
 
 def log_episode_review(logger: FrameLogger, prefix: str, frames: Sequence[Frame],
-                       models: Mapping[str, ReviewModel],
+                       models: Mapping[str, TrainedModel],
                        selection: SelectionConfig | None = None) -> dict[str, list[FrameRange]]:
     """Every model over the whole episode; log all frames, or only the selected ones.
 
@@ -67,7 +56,7 @@ def log_episode_review(logger: FrameLogger, prefix: str, frames: Sequence[Frame]
 
 
 def log_occlusion_sweep(logger: FrameLogger, prefix: str, clip: Sequence[Frame],
-                        models: Mapping[str, ReviewModel], ks: Sequence[int],
+                        models: Mapping[str, TrainedModel], ks: Sequence[int],
                         occlusion: SyntheticOcclusion = SyntheticOcclusion(),
                         source: Frame | None = None) -> dict[str, np.ndarray]:
     """For each k, the clip with its last k frames occluded, run from the zero state (Fig. 5).

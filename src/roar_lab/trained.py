@@ -2,18 +2,32 @@
 
 A checkpoint stores the run's whole resolved configuration as the task's hparams, so the model is
 rebuilt exactly as it was trained; the weights (frozen trunk included) come from the checkpoint.
+``TrainedModel`` is a model as inference runs it (review, experiments): with its run's
+pre-processing, optionally in reset-state mode.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from omegaconf import DictConfig, OmegaConf
 
 from roar_lab.build import model_from_config, task_from_config
+from roar_lab.data.preprocess import PreprocessConfig
 from roar_lab.engine import load_checkpoint, load_module_weights
 from roar_lab.models.interface import StepModel
 from roar_lab.task import AnomalyTask
+
+
+@dataclass(frozen=True)
+class TrainedModel:
+    """A model with its run's pre-processing, optionally run in reset-state mode (every frame
+    from the zero state, paper Sec. IV)."""
+
+    model: StepModel
+    preprocess: PreprocessConfig = field(default_factory=PreprocessConfig)
+    reset_state: bool = False
 
 
 def resolve_checkpoint(path: str | Path) -> Path:
