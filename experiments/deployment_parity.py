@@ -16,12 +16,12 @@ from pathlib import Path
 
 import numpy as np
 
-from roar_lab.trained import load_model
 from roar_lab.data.episode import EpisodeReader, list_episodes
 from roar_lab.detect import Detector
 from roar_lab.eval.metrics import average_precision
 from roar_lab.export.__main__ import main as export_main
 from roar_lab.export.writers import cpu_has_bf16
+from roar_lab.trained import load_model
 
 AUTONOMOUS = 2
 PR_AUC_TOLERANCE = 0.005

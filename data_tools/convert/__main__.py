@@ -10,6 +10,7 @@ the others (the exit status is then 1). docs/raw_logs.md lists what each kind of
 from __future__ import annotations
 
 import argparse
+import logging
 import sys
 from pathlib import Path
 
@@ -24,7 +25,9 @@ from roar_lab.atomic import remove_stale_temporaries
 from roar_lab.batch import run_batch
 from roar_lab.label.labeller import add_threshold_arguments, thresholds_from_args
 from roar_lab.label.overrides import override_problems, overrides_from_args
+from roar_lab.logs import add_logging_flags, configure_from_args
 
+log = logging.getLogger(__name__)
 CONVERTERS = {"rosbag1": (BagConverter, "*.bag"), "paad": (PaadConverter, "labeled_data_*.csv")}
 
 
@@ -63,6 +66,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--overrides", type=Path, default=None, help="manual occlusion overrides")
     parser.add_argument("--workers", type=positive_int, default=2, help="processes (default 2)")
     add_threshold_arguments(parser)
+    add_logging_flags(parser)
     args = parser.parse_args(argv)
     args.override_rows = overrides_from_args(parser, args.overrides)
     return args
@@ -84,20 +88,21 @@ def print_summary(results: list[tuple[Path, SourceReport]], errors: list[tuple[P
         for reason, count in report.dropped_reasons.items():
             dropped[reason] = dropped.get(reason, 0) + count
         for warning in report.warnings:
-            print(f"warning: {warning}", file=sys.stderr)
+            log.warning(warning)
         for kind, count in report.unshown_warnings().items():
-            print(f"warning: {report.source}: {count} more '{kind}' warnings", file=sys.stderr)
+            log.warning(f"{report.source}: {count} more '{kind}' warnings")
     print(f"inputs: {len(results) + len(errors)} (converted {sum(not r.skipped for r in reports)}, "
           f"skipped as done {sum(r.skipped for r in reports)}, failed {len(errors)})")
     print(f"episodes: {sum(len(r.episodes) for r in reports)}  frames: "
           f"{sum(r.frames for r in reports)}  failures: {sum(r.failures for r in reports)}  "
           f"dropped frames: {sum(r.dropped_frames for r in reports)} {dropped or ''}")
     for source, error in errors:
-        print(f"FAILED {source}: {error}", file=sys.stderr)
+        log.error(f"FAILED {source}: {error}")
 
 
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
+    configure_from_args(args)
     converter_class, pattern = CONVERTERS[args.format]
     settings = ConvertSettings(
         out_dir=args.out, split=args.split, overwrite=args.overwrite, rate_hz=args.rate_hz,
@@ -108,11 +113,10 @@ def main(argv: list[str] | None = None) -> int:
         overrides_file=str(args.overrides) if args.overrides else None)
     args.out.mkdir(parents=True, exist_ok=True)
     for left in remove_stale_temporaries(args.out) + remove_stale_staging(args.out):
-        print(f"removed {left.name}, left by an interrupted run", file=sys.stderr)
+        log.info(f"removed {left.name}, left by an interrupted run")
     sources = find_inputs(args.inputs, pattern)
     if not sources:
-        print(f"no inputs matching {pattern} in {', '.join(map(str, args.inputs))}",
-              file=sys.stderr)
+        log.error(f"no inputs matching {pattern} in {', '.join(map(str, args.inputs))}")
         return 1
     prefixes = episode_prefixes(sources)
     clashes = name_clashes(prefixes)
@@ -124,7 +128,7 @@ def main(argv: list[str] | None = None) -> int:
     frames = {Path(name).stem: count for _, report in outcome.results
               for name, count in report.episode_frames.items()}
     for problem in override_problems(settings.overrides, frames, settings.overrides_file):
-        print(f"warning: {problem}", file=sys.stderr)
+        log.warning(problem)
     return 1 if outcome.errors else 0
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import logging
 import sys
 from pathlib import Path
 
@@ -10,6 +11,9 @@ from roar_lab.argtypes import positive_int
 
 from .generate import FORMATS, OutputConflict, generate
 from .presets import PRESETS
+from roar_lab.logs import add_logging_flags, configure_from_args
+
+log = logging.getLogger(__name__)
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
@@ -29,17 +33,18 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                              "same settings resumes and one with other settings is refused)")
     parser.add_argument("--jobs", type=positive_int, default=None,
                         help="processes (default: one per CPU core)")
-    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_logging_flags(parser)
     return parser.parse_args(argv)
 
 
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
+    configure_from_args(args)
     try:
         manifest = generate(args.preset, args.seed, args.format, args.out,
                             overwrite=args.overwrite, jobs=args.jobs, progress=not args.quiet)
     except OutputConflict as error:
-        print(f"error: {error}", file=sys.stderr)
+        log.error(error)
         return 2
     print(summary_text(manifest))
     return 0

@@ -22,6 +22,8 @@ from typing import Any, Callable, Iterable
 
 from tqdm import tqdm
 
+from roar_lab.logs import progress_disabled
+
 # Fork starts workers in milliseconds; the batch jobs (conversion, labelling) use no threads of
 # their own before forking. Where fork does not exist, spawn.
 START_METHOD = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
@@ -47,7 +49,7 @@ def run_batch(function: Callable[[Any], Any], items: Iterable[Any], workers: int
     """Apply `function` to every item (in `workers` processes when > 1), collecting errors."""
     items = list(items)
     outcome = BatchResult(results=[], errors=[])
-    with tqdm(total=len(items), desc=description, unit="file", disable=None) as progress:
+    with tqdm(total=len(items), desc=description, unit="file", disable=progress_disabled()) as progress:
         if workers > 1 and len(items) > 1:
             _run_in_processes(function, items, min(workers, len(items)), outcome, progress)
         else:

@@ -15,6 +15,7 @@ import time
 from pathlib import Path
 
 from roar_lab.experiments.workspace import DataPaths, prepare_data, run_stage
+from roar_lab.logs import add_logging_flags, configure_from_args
 
 MODELS = ("roar", "paad")
 
@@ -26,7 +27,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--pretrain-steps", type=int, default=40)
     parser.add_argument("--experiment", default="demo", help="conf/experiment/ preset for training")
+    add_logging_flags(parser)
     args = parser.parse_args(argv)
+    configure_from_args(args)
     out = args.out.resolve()
     episodes, trunk = out / "episodes", out / "trunk.pt"
     started = time.perf_counter()

@@ -8,6 +8,7 @@ Recurrent models run whole episodes in order from a zero state. Prints `pr_auc: 
 
 from __future__ import annotations
 
+import logging
 import sys
 from pathlib import Path
 
@@ -17,10 +18,12 @@ from omegaconf import DictConfig, OmegaConf
 
 from roar_lab.atomic import write_json_atomic
 from roar_lab.build import datamodule_from_config
-from roar_lab.trained import load_task
 from roar_lab.configs import CONFIG_PATH
 from roar_lab.eval.metrics import best_f1_threshold, score
 from roar_lab.eval.runner import run_episodes
+from roar_lab.trained import load_task
+
+log = logging.getLogger(__name__)
 
 
 def evaluate(checkpoint: str | Path, data_root: str | None = None, reset_state: bool = False,
@@ -60,7 +63,7 @@ def main(cfg: DictConfig) -> None:
         if key in scores:
             print(f"{key}: {scores[key]:.4f}")
     if "test/pr_auc" not in scores:
-        print("no test episodes: nothing to score", file=sys.stderr)
+        log.error("no test episodes: nothing to score")
         sys.exit(1)
     print(f"pr_auc: {scores['test/pr_auc']:.4f}")
     print(f"f1: {scores['test/f1']:.4f}")

@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 
 from roar_lab.build import data_settings
-from roar_lab.trained import TrainedModel, load_model
 from roar_lab.data.episode import EpisodeReader, list_episodes
 from roar_lab.experiments.synthetic import (TrunkFeatures, occlude_clips, occlusion_sweep,
                                             select_clips)
+from roar_lab.trained import TrainedModel, load_model
 from roar_lab.viz.outputs import model_frame_outputs
 from roar_lab.viz.synthetic_occlusion import SyntheticOcclusion
 

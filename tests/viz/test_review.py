@@ -2,9 +2,9 @@ import numpy as np
 import pytest
 
 from detect.counting_model import CountingModel, probs_at
+from roar_lab.review.episodes import log_episode_review, log_occlusion_sweep
 from roar_lab.trained import TrainedModel
 from roar_lab.viz import FrameLogger, SelectionConfig, open_recording
-from roar_lab.review.episodes import log_episode_review, log_occlusion_sweep
 from viz.recordings import read_recording
 from viz.tiny_episodes import tiny_frames
 

@@ -13,6 +13,7 @@ read or when the detector refused every step (no frame was scored).
 from __future__ import annotations
 
 import argparse
+import logging
 import sys
 from pathlib import Path
 
@@ -23,6 +24,9 @@ from roar_lab.detect.replay import replay_episodes
 from roar_lab.detect.scoring import AlarmConfig
 from roar_lab.engine.checkpoint import CheckpointMismatchError, UnreadableCheckpointError
 from roar_lab.export.exported import ExportedFileError
+from roar_lab.logs import add_logging_flags, configure_from_args
+
+log = logging.getLogger(__name__)
 
 
 def make_parser() -> argparse.ArgumentParser:
@@ -40,6 +44,7 @@ def make_parser() -> argparse.ArgumentParser:
     add_flags(parser, StalenessConfig, "staleness", "late inputs: largest age (s) of an input's "
                                                     "latest value, and what happens past it")
     add_flags(parser, DetectorConfig, "detector", "score and robot")
+    add_logging_flags(parser)
     return parser
 
 
@@ -52,29 +57,30 @@ def detector_config(parser: argparse.ArgumentParser, args: argparse.Namespace) -
 def main(argv: list[str] | None = None) -> int:
     parser = make_parser()
     args = parser.parse_args(argv)
+    configure_from_args(args)
     if (args.checkpoint is None) == (args.model is None):
         parser.error("give either --checkpoint or --model")
     if args.backend == "onnxruntime" and args.model is None:
         parser.error("--backend onnxruntime runs an exported file: give --model FILE.onnx")
     out = Path(args.out)
     for left in remove_stale_temporaries(out.parent, out.name):
-        print(f"removed {left}, left by an interrupted run", file=sys.stderr)
+        log.info(f"removed {left}, left by an interrupted run")
     config = detector_config(parser, args)
     try:
         detector = Detector(args.model, config, args.backend) if args.model else \
             Detector.from_checkpoint(args.checkpoint, config)
     except (UnreadableCheckpointError, CheckpointMismatchError, FileNotFoundError,
             ExportedFileError) as error:
-        print(f"error: {error}", file=sys.stderr)
+        log.error(error)
         return 1
     report = replay_episodes(detector, args.episodes, out)
     print(report.summary())
     if not report.frames:
-        print(f"error: no episode frames in {', '.join(args.episodes)}", file=sys.stderr)
+        log.error(f"no episode frames in {', '.join(args.episodes)}")
         return 1
     if not len(report.latencies_s):
-        print(f"error: the detector refused every one of the {report.frames} steps "
-              f"(see the input errors in {out})", file=sys.stderr)
+        log.error(f"the detector refused every one of the {report.frames} steps "
+                  f"(see the input errors in {out})")
         return 1
     return 0
 

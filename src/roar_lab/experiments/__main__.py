@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import importlib
+import logging
 import sys
 import time
 from pathlib import Path
@@ -21,6 +22,9 @@ from roar_lab.experiments.workspace import Workspace
 RECIPES = ("table1", "table2", "table3", "fig4", "fig5", "occlusion")
 # `summary` checks the paper's claims on the tables present; `all` runs every recipe, then it.
 EXTRA = ("summary",)
+from roar_lab.logs import add_logging_flags, configure_from_args
+
+log = logging.getLogger(__name__)
 
 
 def make_parser() -> argparse.ArgumentParser:
@@ -34,11 +38,13 @@ def make_parser() -> argparse.ArgumentParser:
     parser.add_argument("--seeds", type=int, default=None, help="override the scale's seed count")
     parser.add_argument("--jobs", type=int, default=None,
                         help="override the scale's number of training processes at once")
+    add_logging_flags(parser)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     args = make_parser().parse_args(argv)
+    configure_from_args(args)
     scale = load_scale(args.scale)
     overrides = {key: value for key, value in (("seeds", args.seeds), ("jobs", args.jobs))
                  if value is not None}
@@ -52,11 +58,11 @@ def main(argv: list[str] | None = None) -> int:
     try:
         for name in names:
             recipe = importlib.import_module(f"roar_lab.experiments.{name}")
-            print(f"== recipe {name}", flush=True)
+            log.info(f"== recipe {name}")
             for path in recipe.run(workspace):
                 print(f"wrote {path}")
     except RunsFailed as error:
-        print(f"error: {error}", file=sys.stderr)
+        log.error(error)
         return 1
     print(f"== done in {(time.perf_counter() - started) / 60:.1f} min")
     return 0

@@ -22,9 +22,9 @@ import numpy as np
 from roar_lab.experiments.names import MODEL_NAMES, MODEL_ORDER
 from roar_lab.experiments.predictions import run_predictions
 from roar_lab.experiments.report import Table, save_figure, write_tables
-from roar_lab.experiments.scale import SyntheticSettings
 from roar_lab.experiments.runs import (RunRecord, ensure_runs, load_run_model, run_keys,
                                       test_split_episodes)
+from roar_lab.experiments.scale import SyntheticSettings
 from roar_lab.experiments.synthetic import (TrunkFeatures, occlude_clips, occlusion_sweep,
                                             select_clips)
 from roar_lab.experiments.workspace import Workspace

@@ -14,8 +14,8 @@ import numpy as np
 
 from roar_lab.atomic import atomic_output
 from roar_lab.build import datamodule_from_config
-from roar_lab.trained import load_task, resolve_checkpoint
 from roar_lab.eval.runner import run_episodes
+from roar_lab.trained import load_task, resolve_checkpoint
 
 
 @dataclass

@@ -8,6 +8,7 @@ continues from its last checkpoint). A run is finished when its `scores.json` ex
 from __future__ import annotations
 
 import json
+import logging
 import os
 import subprocess
 import sys
@@ -20,11 +21,13 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 
 from roar_lab.build import data_settings, datamodule_from_config, model_from_config
-from roar_lab.trained import TrainedModel, load_model
 from roar_lab.configs import compose_config
 from roar_lab.data.episode import list_episodes
 from roar_lab.data.windows import read_episode_info
 from roar_lab.experiments.workspace import Workspace
+from roar_lab.trained import TrainedModel, load_model
+
+log = logging.getLogger(__name__)
 
 @dataclass(frozen=True, order=True)
 class RunKey:
@@ -112,8 +115,7 @@ def ensure_runs(workspace: Workspace, keys: list[RunKey]) -> list[RunRecord]:
         build_feature_cache(workspace, sorted({key.seed for key in missing}))
         jobs = max(1, workspace.scale.jobs)
         multiruns = multirun_groups(missing, jobs)
-        print(f"== training {len(missing)} runs in {len(multiruns)} multiruns, {jobs} at once",
-              flush=True)
+        log.info(f"== training {len(missing)} runs in {len(multiruns)} multiruns, {jobs} at once")
         with ThreadPoolExecutor(max_workers=jobs) as pool:
             results = list(pool.map(lambda group: _train_group(workspace, *group), multiruns))
         failed = [message for message in results if message]
@@ -126,24 +128,24 @@ def _train_group(workspace: Workspace, model: str, ablation: str, seeds: list[in
     """One multirun; returns None on success, else what failed and where its log is."""
     folder = workspace.runs / f"{model}_{ablation}"
     folder.mkdir(parents=True, exist_ok=True)
-    log = folder / f"train-{time.strftime('%Y%m%d-%H%M%S')}-seeds{'_'.join(map(str, seeds))}.log"
+    log_file = folder / f"train-{time.strftime('%Y%m%d-%H%M%S')}-seeds{'_'.join(map(str, seeds))}.log"
     env = dict(os.environ)
     if workspace.scale.jobs > 1:  # parallel runs must not oversubscribe the cores
         env.setdefault("OMP_NUM_THREADS", "1")
     start = time.perf_counter()
-    print(f"== train {model} ablation={ablation} seeds={seeds} (log: {log})", flush=True)
-    with open(log, "w") as output:
+    log.info(f"== train {model} ablation={ablation} seeds={seeds} (log: {log_file})")
+    with open(log_file, "w") as output:
         result = subprocess.run(multirun_command(workspace, model, ablation, seeds), stdout=output,
                                 stderr=subprocess.STDOUT, env=env)
     seconds = time.perf_counter() - start
     unfinished = [seed for seed in seeds
                   if not is_finished(workspace.runs, RunKey(model, ablation, seed))]
     if result.returncode == 0 and not unfinished:
-        print(f"== {model} ablation={ablation}: {len(seeds)} runs in {seconds:.0f} s", flush=True)
+        log.info(f"== {model} ablation={ablation}: {len(seeds)} runs in {seconds:.0f} s")
         return None
-    tail = "".join(log.read_text(errors="replace").splitlines(keepends=True)[-15:])
+    tail = "".join(log_file.read_text(errors="replace").splitlines(keepends=True)[-15:])
     return (f"  {model} ablation={ablation} seeds {unfinished or seeds}: exit {result.returncode}, "
-            f"log {log}\n{tail}")
+            f"log {log_file}\n{tail}")
 
 
 def read_run(path: Path, key: RunKey | None = None) -> RunRecord:

@@ -6,6 +6,7 @@ stages); finished stages are skipped on a re-run.
 
 from __future__ import annotations
 
+import logging
 import subprocess
 import sys
 import time
@@ -15,14 +16,16 @@ from pathlib import Path
 from roar_lab.experiments.machine import machine_description
 from roar_lab.experiments.scale import Scale
 
+log = logging.getLogger(__name__)
+
 
 def run_stage(name: str, *args: str) -> float:
     """`python -m ARGS` in a child process; returns its duration (raises if it fails)."""
-    print(f"== {name}: python -m {' '.join(args)}", flush=True)
+    log.info(f"== {name}: python -m {' '.join(args)}")
     start = time.perf_counter()
     subprocess.run([sys.executable, "-m", *args], check=True)
     seconds = time.perf_counter() - start
-    print(f"== {name} took {seconds:.0f} s", flush=True)
+    log.info(f"== {name} took {seconds:.0f} s")
     return seconds
 
 

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import logging
 import sys
 from pathlib import Path
 
@@ -21,16 +22,18 @@ import torch
 
 from roar_lab.argtypes import positive_int
 from roar_lab.build import data_settings
-from roar_lab.trained import load_model
 from roar_lab.data.episode import list_episodes
 from roar_lab.detect.detector import DetectorConfig
 from roar_lab.export.calibration import calibration_inputs, episode_runs
 from roar_lab.export.exported import ExportedStepModel
 from roar_lab.export.writers import (FORMATS, PRECISIONS, SUFFIX, check_request, example_inputs,
                                      export_metadata, export_onnx, export_torch)
+from roar_lab.logs import add_logging_flags, configure_from_args
 from roar_lab.models.interface import StepInputs
+from roar_lab.trained import load_model
 
 CALIBRATION_FRAMES = 64  # ONNX Runtime's quantiser needs a few dozen; more change little
+log = logging.getLogger(__name__)
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
@@ -44,6 +47,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                         help="episode files or folders whose frames calibrate int8")
     parser.add_argument("--calibration-frames", type=positive_int, default=CALIBRATION_FRAMES,
                         help=f"frames used for calibration (default {CALIBRATION_FRAMES})")
+    add_logging_flags(parser)
     args = parser.parse_args(argv)
     try:
         check_request(args.format, args.precision)
@@ -77,6 +81,7 @@ def largest_difference(model, exported: ExportedStepModel, frames: list[StepInpu
 
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
+    configure_from_args(args)
     model, cfg = load_model(args.checkpoint)
     preprocess = data_settings(cfg).preprocess
     metadata = export_metadata(model, preprocess, validation_threshold(args.checkpoint),
@@ -88,8 +93,7 @@ def main(argv: list[str] | None = None) -> int:
                                          episode_runs(episodes, args.calibration_frames),
                                          args.calibration_frames))
         if not frames:
-            print(f"error: no usable frame in {', '.join(map(str, args.calibration))}",
-                  file=sys.stderr)
+            log.error(f"no usable frame in {', '.join(map(str, args.calibration))}")
             return 1
     if args.format == "onnx":
         export_onnx(model, args.out, metadata, frames if args.precision == "int8" else None)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import logging
 import sys
 from pathlib import Path
 
@@ -12,6 +13,9 @@ from roar_lab.data.episode import list_episodes
 from roar_lab.label.labeller import (EpisodeLabeller, OcclusionCounts, add_threshold_arguments,
                                      thresholds_from_args)
 from roar_lab.label.overrides import override_problems, overrides_from_args
+from roar_lab.logs import add_logging_flags, configure_from_args
+
+log = logging.getLogger(__name__)
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
@@ -21,6 +25,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                         help="CSV of manual overrides: episode,start_frame,end_frame,sensor,value")
     parser.add_argument("--workers", type=positive_int, default=2, help="processes (default 2)")
     add_threshold_arguments(parser)
+    add_logging_flags(parser)
     args = parser.parse_args(argv)
     args.override_rows = overrides_from_args(parser, args.overrides)
     return args
@@ -28,10 +33,11 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
 
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
+    configure_from_args(args)
     overrides = args.override_rows
     paths = [path for root in args.episodes for path in list_episodes(root)]
     if not paths:
-        print(f"no episodes (*.mcap) under {', '.join(map(str, args.episodes))}", file=sys.stderr)
+        log.error(f"no episodes (*.mcap) under {', '.join(map(str, args.episodes))}")
         return 1
     labeller = EpisodeLabeller(thresholds_from_args(args), overrides,
                                str(args.overrides) if args.overrides else None)
@@ -42,9 +48,9 @@ def main(argv: list[str] | None = None) -> int:
     print(f"episodes labelled: {len(outcome.results)}  {total.summary()}")
     frames = {Path(path).stem: counts.frames for path, counts in outcome.results}
     for problem in override_problems(overrides, frames, args.overrides):
-        print(f"warning: {problem}", file=sys.stderr)
+        log.warning(problem)
     for path, error in outcome.errors:
-        print(f"FAILED {path}: {error}", file=sys.stderr)
+        log.error(f"FAILED {path}: {error}")
     return 1 if outcome.errors else 0
 
 

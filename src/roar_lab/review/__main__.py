@@ -17,6 +17,7 @@ from roar_lab.argtypes import non_negative_int, port_number, positive_int
 from roar_lab.data.episode import EpisodeReader
 from roar_lab.detect.flags import add_flags, from_flags
 from roar_lab.detect.replay import episode_files
+from roar_lab.logs import add_logging_flags, configure_from_args
 from roar_lab.review.models import ModelSpec, load_review_models
 from roar_lab.review.session import (ReviewSettings, SweepSettings, episodes_of, review_blueprint,
                                      review_episode)
@@ -59,6 +60,7 @@ def make_parser() -> argparse.ArgumentParser:
                         help="also stream to a web viewer on 127.0.0.1 and keep it up until Ctrl-C")
     parser.add_argument("--serve-port", type=port_number, default=9876, help="the viewer's gRPC port")
     parser.add_argument("--web-port", type=port_number, default=9090, help="the web viewer's HTTP port")
+    add_logging_flags(parser)
     return parser
 
 
@@ -90,6 +92,7 @@ def review_settings(parser: argparse.ArgumentParser, args: argparse.Namespace) -
 def main(argv: list[str] | None = None) -> int:
     parser = make_parser()
     args = parser.parse_args(argv)
+    configure_from_args(args)
     if not args.models:
         parser.error("give at least one --checkpoint (or --reset-state)")
     settings = review_settings(parser, args)

@@ -14,8 +14,8 @@ from pathlib import Path
 from omegaconf import DictConfig
 
 from roar_lab.build import data_settings
-from roar_lab.trained import TrainedModel, load_model, resolve_checkpoint
 from roar_lab.review.naming import unique_names
+from roar_lab.trained import TrainedModel, load_model, resolve_checkpoint
 
 RESET_SUFFIX = "_reset_state"
 
