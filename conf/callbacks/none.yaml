@@ -1,3 +1,3 @@
-# No training diagnostics recording.
+# Checkpoints only: no diagnostics recording.
 diagnostics:
   enabled: false

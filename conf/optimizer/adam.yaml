@@ -1,3 +1,2 @@
+# Adam with the paper's learning rate and weight decay (OptimizerSettings defaults).
 name: adam
-lr: 0.0005  # paper
-weight_decay: 0.00015  # paper

@@ -1,3 +1,1 @@
-defaults:
-  - default
 accelerator: cpu

@@ -1,12 +1,2 @@
-max_epochs: 50  # reference (PAAD)
-max_steps: null
-accelerator: auto
-precision: "32"
-gradient_clip_val: null
-check_val_every_n_epoch: 1
-log_every_n_steps: 20
-limit_train_batches: null
-limit_val_batches: null
-early_stopping_patience: null  # epochs without val/pr_auc improvement; null = off
-resume: false
-enable_progress_bar: true
+# The Trainer as TrainerSettings (roar_lab/configs.py) defines it: 50 epochs (reference), fp32,
+# CUDA when there is one.

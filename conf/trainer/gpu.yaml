@@ -1,4 +1,2 @@
-defaults:
-  - default
 accelerator: cuda
 precision: bf16-mixed

@@ -16,7 +16,7 @@ from roar_lab.data.episode_data import DataSettings, EpisodeDataModule
 from roar_lab.data.preprocess import PreprocessConfig
 from roar_lab.models.interface import StepModel
 from roar_lab.models.registry import MODELS, build_model
-from roar_lab.task import AnomalyTask, LossWeights, OptimizerSettings
+from roar_lab.task import AnomalyTask, LossWeights, OptimizerSettings, ScheduleSettings
 
 
 class ConfigError(ValueError):
@@ -77,8 +77,8 @@ def file_sha256(path: str | Path) -> str:
 
 
 def task_from_config(cfg: DictConfig, model: StepModel, hparams: dict | None = None) -> AnomalyTask:
-    task = AnomalyTask(model, LossWeights(**cfg.loss),
-                       OptimizerSettings(lr=cfg.optimizer.lr, weight_decay=cfg.optimizer.weight_decay),
+    task = AnomalyTask(model, LossWeights(**cfg.loss), OptimizerSettings(**cfg.optimizer),
+                       ScheduleSettings(**(cfg.get("lr_schedule") or {})),
                        reset_state=cfg.get("evaluate", {}).get("reset_state", False),
                        hparams=run_hparams(cfg) if hparams is None else hparams)
     task.checked_hparams = MODEL_DEFINING_HPARAMS
@@ -88,7 +88,7 @@ def task_from_config(cfg: DictConfig, model: StepModel, hparams: dict | None = N
 def data_settings(cfg: DictConfig) -> DataSettings:
     values = OmegaConf.to_container(cfg.data, resolve=True)
     preprocess = PreprocessConfig(**values.pop("preprocess"))
-    return DataSettings(root=Path(values.pop("root")), preprocess=preprocess, **values)
+    return DataSettings(preprocess=preprocess, **values)
 
 
 def datamodule_from_config(cfg: DictConfig, model: StepModel) -> EpisodeDataModule:

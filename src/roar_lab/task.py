@@ -26,19 +26,67 @@ class LossWeights:
     gamma: float = 0.621  # paper: 0.1 alpha
 
 
+OPTIMIZERS = ("adam", "adamw", "sgd")
+SCHEDULES = ("constant", "cosine", "step")
+
+
 @dataclass
 class OptimizerSettings:
+    """The optimiser (conf/optimizer/): Adam as in the paper, AdamW or SGD with momentum."""
+
+    name: str = "adam"
     lr: float = 0.0005  # paper
     weight_decay: float = 0.00015  # paper
+    momentum: float = 0.9  # SGD only
+
+    def __post_init__(self):
+        if self.name not in OPTIMIZERS:
+            raise ValueError(f"optimizer.name={self.name}: choose from {', '.join(OPTIMIZERS)}")
+
+
+@dataclass
+class ScheduleSettings:
+    """The learning-rate schedule (conf/lr_schedule/), stepped once per training epoch."""
+
+    name: str = "constant"
+    max_epochs: int = 50  # cosine: epochs from lr down to min_lr (set it to trainer.max_epochs)
+    min_lr: float = 0.0  # cosine
+    step_size: int = 10  # step: epochs between decays
+    gamma: float = 0.5  # step: factor per decay
+
+    def __post_init__(self):
+        if self.name not in SCHEDULES:
+            raise ValueError(f"lr_schedule.name={self.name}: choose from {', '.join(SCHEDULES)}")
+
+
+def make_optimizer(parameters, settings: OptimizerSettings) -> torch.optim.Optimizer:
+    if settings.name == "sgd":
+        return torch.optim.SGD(parameters, lr=settings.lr, momentum=settings.momentum,
+                               weight_decay=settings.weight_decay)
+    optimizer = torch.optim.AdamW if settings.name == "adamw" else torch.optim.Adam
+    return optimizer(parameters, lr=settings.lr, weight_decay=settings.weight_decay)
+
+
+def make_schedule(optimizer: torch.optim.Optimizer, settings: ScheduleSettings):
+    """A per-epoch scheduler, or None for a constant learning rate."""
+    if settings.name == "cosine":
+        return torch.optim.lr_scheduler.CosineAnnealingLR(optimizer, T_max=settings.max_epochs,
+                                                          eta_min=settings.min_lr)
+    if settings.name == "step":
+        return torch.optim.lr_scheduler.StepLR(optimizer, step_size=settings.step_size,
+                                               gamma=settings.gamma)
+    return None
 
 
 class AnomalyTask(Module):
     def __init__(self, model: StepModel, loss_weights: LossWeights, optimizer: OptimizerSettings,
-                 reset_state: bool = False, hparams: dict | None = None):
+                 schedule: ScheduleSettings | None = None, reset_state: bool = False,
+                 hparams: dict | None = None):
         super().__init__()
         self.model = model
         self.loss_weights = loss_weights
         self.optimizer_settings = optimizer
+        self.schedule_settings = schedule or ScheduleSettings()
         self.reset_state = reset_state
         self.hparams = hparams or {}
         self._state = None
@@ -121,5 +169,8 @@ class AnomalyTask(Module):
 
     def configure_optimizers(self):
         trainable = [p for p in self.model.parameters() if p.requires_grad]
-        return torch.optim.Adam(trainable, lr=self.optimizer_settings.lr,
-                                weight_decay=self.optimizer_settings.weight_decay)
+        optimizer = make_optimizer(trainable, self.optimizer_settings)
+        schedule = make_schedule(optimizer, self.schedule_settings)
+        if schedule is None:
+            return optimizer
+        return {"optimizer": optimizer, "lr_scheduler": {"scheduler": schedule, "interval": "epoch"}}

@@ -14,34 +14,36 @@ from pathlib import Path
 import hydra
 import torch
 from hydra.core.hydra_config import HydraConfig
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
 from roar_lab.atomic import write_json_atomic
 from roar_lab.build import datamodule_from_config, model_from_config, task_from_config
 from roar_lab.configs import CONFIG_PATH
 from roar_lab.data.episode_data import EpisodeDataModule
-from roar_lab.engine import EarlyStopping, ModelCheckpoint, Trainer, seed_everything
+from roar_lab.engine import Callback, EarlyStopping, ModelCheckpoint, Trainer, seed_everything
 from roar_lab.viz.callback import diagnostics_from_config
 
 SCORE_KEYS = ("pr_auc", "f1", "best_threshold", "f1_at_val_threshold")
 
 
+def make_callbacks(cfg: DictConfig, run_dir: Path, data: EpisodeDataModule) -> list[Callback]:
+    """The run's callbacks from the `callbacks` group (conf/callbacks/)."""
+    settings = cfg.callbacks
+    callbacks: list[Callback] = [ModelCheckpoint(dirpath=run_dir / "checkpoints",
+                                                 **settings.checkpoint)]
+    stopping = settings.early_stopping
+    if stopping.patience:
+        callbacks.append(EarlyStopping(monitor=stopping.monitor, mode=stopping.mode,
+                                       patience=stopping.patience))
+    return callbacks + diagnostics_from_config(cfg, data)
+
+
 def make_trainer(cfg: DictConfig, run_dir: Path, data: EpisodeDataModule) -> Trainer:
-    settings = cfg.trainer
-    callbacks = [ModelCheckpoint(dirpath=run_dir / "checkpoints", monitor="val/pr_auc", mode="max")]
-    if settings.early_stopping_patience:
-        callbacks.append(EarlyStopping(monitor="val/pr_auc", mode="max",
-                                       patience=settings.early_stopping_patience))
-    callbacks += diagnostics_from_config(cfg, data)
-    return Trainer(max_epochs=settings.max_epochs, max_steps=settings.max_steps,
-                   accelerator=settings.accelerator, precision=str(settings.precision),
-                   gradient_clip_val=settings.gradient_clip_val, callbacks=callbacks,
-                   default_root_dir=run_dir, seed=cfg.seed,
-                   log_every_n_steps=settings.log_every_n_steps,
-                   check_val_every_n_epoch=settings.check_val_every_n_epoch,
-                   limit_train_batches=settings.limit_train_batches or 1.0,
-                   limit_val_batches=settings.limit_val_batches or 1.0,
-                   enable_progress_bar=settings.enable_progress_bar)
+    """The Trainer of the `trainer` group's arguments (all but `resume`, which is fit's)."""
+    arguments = OmegaConf.to_container(cfg.trainer, resolve=True)
+    arguments.pop("resume")
+    return Trainer(**arguments, callbacks=make_callbacks(cfg, run_dir, data),
+                   default_root_dir=run_dir, seed=cfg.seed)
 
 
 def train(cfg: DictConfig, run_dir: Path) -> dict[str, float]:

@@ -20,7 +20,7 @@ def run(*args, cwd) -> subprocess.CompletedProcess:
 @pytest.fixture(scope="module")
 def sweep(tiny_episodes, tmp_path_factory):
     work = tmp_path_factory.mktemp("sweep")
-    result = run("-m", "roar_lab.train", "-m", "model=paad,roar", "seed=0", "trainer=smoke",
+    result = run("-m", "roar_lab.train", "-m", "model=paad,roar", "seed=0", "experiment=smoke",
                  f"data.root={tiny_episodes}", f"hydra.sweep.dir={work}/multirun", cwd=work)
     return work / "multirun", result
 
@@ -60,7 +60,7 @@ def test_resume_continues_from_the_last_checkpoint(sweep, tiny_episodes, tmp_pat
     run_dir = sweep[0] / "0_paad_none_seed0"
     assert load_checkpoint(run_dir / "checkpoints" / "last.ckpt")["epoch"] == 1
     moved = shutil.copytree(tiny_episodes, tmp_path / "moved")
-    run("-m", "roar_lab.train", "model=paad", "seed=0", "trainer=smoke", "trainer.max_epochs=2",
+    run("-m", "roar_lab.train", "model=paad", "seed=0", "experiment=smoke", "trainer.max_epochs=2",
         "trainer.resume=true", f"data.root={moved}", "data.batch_size=4",
         "data.eval_chunk_length=16", f"hydra.run.dir={run_dir}", cwd=run_dir)
     assert load_checkpoint(run_dir / "checkpoints" / "last.ckpt")["epoch"] == 2
@@ -72,7 +72,7 @@ def test_resume_continues_from_the_last_checkpoint(sweep, tiny_episodes, tmp_pat
 def test_wrong_model_for_a_checkpoint_is_a_clear_error(sweep, tiny_episodes):
     run_dir = sweep[0] / "0_paad_none_seed0"
     result = subprocess.run([sys.executable, "-m", "roar_lab.train", "model=roar", "seed=0",
-                             "trainer=smoke", "trainer.resume=true", f"data.root={tiny_episodes}",
+                             "experiment=smoke", "trainer.resume=true", f"data.root={tiny_episodes}",
                              f"hydra.run.dir={run_dir}"], capture_output=True, text=True,
                             cwd=run_dir)
     assert result.returncode != 0
@@ -82,7 +82,7 @@ def test_wrong_model_for_a_checkpoint_is_a_clear_error(sweep, tiny_episodes):
 def test_resume_refuses_other_training_windows(sweep, tiny_episodes):
     run_dir = sweep[0] / "1_roar_none_seed0"
     result = subprocess.run([sys.executable, "-m", "roar_lab.train", "model=roar", "seed=0",
-                             "trainer=smoke", "trainer.resume=true", "data.window_length=4",
+                             "experiment=smoke", "trainer.resume=true", "data.window_length=4",
                              f"data.root={tiny_episodes}", f"hydra.run.dir={run_dir}"],
                             capture_output=True, text=True, cwd=run_dir)
     assert result.returncode != 0
@@ -95,7 +95,7 @@ def test_two_process_ddp_training_on_cpu(tiny_episodes, tmp_path):
     result = subprocess.run([sys.executable, "-m", "torch.distributed.run", "--standalone",
                              "--nproc_per_node", "2",
                              "-m", "roar_lab.train",
-                             "model=paad", "trainer=smoke", f"data.root={tiny_episodes}",
+                             "model=paad", "experiment=smoke", f"data.root={tiny_episodes}",
                              f"hydra.run.dir={run_dir}"], capture_output=True, text=True,
                             cwd=tmp_path, env=env, timeout=300)
     assert result.returncode == 0, result.stderr[-3000:]

@@ -1,4 +1,4 @@
-"""The diagnostics recording of a real training run (roar_lab.train, trainer=smoke)."""
+"""The diagnostics recording of a real training run (roar_lab.train, experiment=smoke)."""
 
 from rerun.chunk import RrdReader
 

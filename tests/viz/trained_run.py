@@ -21,14 +21,14 @@ def single_thread_env() -> dict:
 
 
 def trained_roar(tmp_path_factory) -> tuple[Path, Path]:
-    """(run folder, episodes folder) of `roar_lab.train model=roar trainer=smoke`."""
+    """(run folder, episodes folder) of `roar_lab.train model=roar experiment=smoke`."""
     base = tmp_path_factory.getbasetemp() / "shared_trained_roar"
     run_dir, episodes = base / "run", base / "raw" / "episodes"
     if not (run_dir / "scores.json").exists():
         (base / "raw").mkdir(parents=True, exist_ok=True)
         tiny_episodes_in(base / "raw")
         result = subprocess.run(
-            [sys.executable, "-m", "roar_lab.train", "model=roar", "trainer=smoke", "torch_threads=1",
+            [sys.executable, "-m", "roar_lab.train", "model=roar", "experiment=smoke", "torch_threads=1",
              f"data.root={episodes}", f"hydra.run.dir={run_dir}"],
             capture_output=True, text=True, cwd=base, env=single_thread_env())
         assert result.returncode == 0, result.stderr[-3000:]

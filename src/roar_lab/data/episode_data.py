@@ -24,16 +24,18 @@ from roar_lab.engine import DataModule, distributed
 
 @dataclass
 class DataSettings:
-    root: Path
-    window_length: int = 8  # paper: sequences of 8 samples
-    window_stride: int = 8
-    val_fraction: float = 0.15
-    normal_per_anomalous: float = 1.0
-    flip_anomalous: bool = True
-    colour_jitter_p: float = 0.5  # PAAD reference; only on the online path (no feature cache)
-    feature_cache: bool = True
-    batch_size: int = 16
-    eval_chunk_length: int = 64
+    """The training data (conf/data/): episodes, windows, rebalancing, loaders."""
+
+    root: str = "episodes"  # folder of episodes; each one's metadata names its split
+    window_length: int = 8  # paper: training sequences of 8 contiguous samples
+    window_stride: int = 8  # paper: non-overlapping sequences
+    val_fraction: float = 0.15  # of the training frames, held out by episode
+    normal_per_anomalous: float = 1.0  # normal windows per anomalous sample (reference: about 1)
+    flip_anomalous: bool = True  # failure flip augmentation (reference)
+    colour_jitter_p: float = 0.5  # reference; only on the online path (no feature cache)
+    feature_cache: bool = True  # cache the frozen trunk's outputs beside the episodes
+    batch_size: int = 16  # windows per batch
+    eval_chunk_length: int = 64  # frames per evaluation chunk (state carried across chunks)
     num_workers: int = 0
     preprocess: PreprocessConfig = field(default_factory=PreprocessConfig)
 

@@ -15,7 +15,7 @@ IMAGENET_MEAN = np.array([0.485, 0.456, 0.406], dtype=np.float32)  # PAAD refere
 IMAGENET_STD = np.array([0.229, 0.224, 0.225], dtype=np.float32)  # PAAD reference
 
 
-@dataclass(frozen=True)
+@dataclass
 class PreprocessConfig:
     """Pre-processing settings; defaults are the reference implementation's (PAAD reference)."""
 

@@ -4,19 +4,18 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from omegaconf import OmegaConf
+from omegaconf import MISSING, OmegaConf
+from omegaconf.errors import OmegaConfBaseException
 
 from roar_lab.configs import config_files
 
-
-
-@dataclass(frozen=True)
+@dataclass
 class InferenceSettings:
     warmup: int = 10
     steps: int = 50
 
 
-@dataclass(frozen=True)
+@dataclass
 class SyntheticSettings:
     max_occluded: int = 6
     clip_length: int = 8
@@ -38,8 +37,28 @@ class Scale:
     synthetic: SyntheticSettings = field(default_factory=SyntheticSettings)
 
 
+@dataclass
+class SimulatorSettings:
+    preset: str = MISSING
+    seed: int = MISSING
+
+
+@dataclass
+class ScaleFile:
+    """The schema of a `conf/scale/NAME.yaml` (MISSING: the file must set it)."""
+
+    simulator: SimulatorSettings = field(default_factory=SimulatorSettings)
+    pretrain_steps: int = MISSING
+    seeds: int = MISSING
+    jobs: int = MISSING
+    train_overrides: list[str] = MISSING
+    inference: InferenceSettings = field(default_factory=InferenceSettings)
+    synthetic: SyntheticSettings = field(default_factory=SyntheticSettings)
+
+
 def scale_names() -> list[str]:
-    return sorted(entry.name.removesuffix(".yaml") for entry in config_files().joinpath("scale").iterdir()
+    return sorted(entry.name.removesuffix(".yaml")
+                  for entry in config_files().joinpath("scale").iterdir()
                   if entry.name.endswith(".yaml"))
 
 
@@ -47,13 +66,20 @@ def load_scale(name: str) -> Scale:
     path = config_files().joinpath("scale", f"{name}.yaml")
     if not path.is_file():
         raise ValueError(f"--scale {name}: no {path}; known scales: {', '.join(scale_names())}")
-    values = OmegaConf.to_container(OmegaConf.create(path.read_text()), resolve=True)
+    return scale_from_yaml(name, path.read_text(), str(path))
+
+
+def scale_from_yaml(name: str, text: str, source: str) -> Scale:
+    """A scale file's settings, checked against ScaleFile (a missing, unknown or mistyped key is
+    a ValueError naming ``source`` and the key)."""
     try:
-        return Scale(name=name, simulator_preset=values["simulator"]["preset"],
-                     simulator_seed=int(values["simulator"]["seed"]),
-                     pretrain_steps=int(values["pretrain_steps"]), seeds=int(values["seeds"]),
-                     jobs=int(values["jobs"]), train_overrides=tuple(values["train_overrides"]),
-                     inference=InferenceSettings(**values.get("inference", {})),
-                     synthetic=SyntheticSettings(**values.get("synthetic", {})))
-    except (KeyError, TypeError) as error:
-        raise ValueError(f"{path}: missing or unknown setting ({error})") from error
+        values: ScaleFile = OmegaConf.to_object(OmegaConf.merge(
+            OmegaConf.structured(ScaleFile), OmegaConf.create(text)))
+    except OmegaConfBaseException as error:
+        raise ValueError(f"{source}: {str(error).splitlines()[0]} "
+                         f"(key: {getattr(error, 'full_key', '?')})") from error
+    return Scale(name=name, simulator_preset=values.simulator.preset,
+                 simulator_seed=values.simulator.seed, pretrain_steps=values.pretrain_steps,
+                 seeds=values.seeds, jobs=values.jobs,
+                 train_overrides=tuple(values.train_overrides), inference=values.inference,
+                 synthetic=values.synthetic)

@@ -34,7 +34,7 @@ from roar_lab.viz.outputs import model_frame_outputs
 PREFIX = "val"
 
 
-@dataclass(frozen=True)
+@dataclass
 class DiagnosticsConfig:
     enabled: bool = True
     episodes: int = 2  # validation episodes to show, those ending in a failure first
@@ -197,7 +197,6 @@ def _before(chunk: Chunk, epoch: int) -> bool:
 
 def diagnostics_from_config(cfg: DictConfig, datamodule: EpisodeDataModule) -> list[Callback]:
     """The callbacks of the run config's `callbacks` group (conf/callbacks/)."""
-    groups = OmegaConf.to_container(cfg.get("callbacks") or {}, resolve=True)
-    settings = groups.get("diagnostics") or {}
-    config = DiagnosticsConfig(**{**settings, "names": tuple(settings.get("names") or ())})
+    settings = OmegaConf.to_container(cfg.callbacks.diagnostics, resolve=True)
+    config = DiagnosticsConfig(**{**settings, "names": tuple(settings["names"])})
     return [TrainingDiagnostics(config, datamodule)] if config.enabled else []

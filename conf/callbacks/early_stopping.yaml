@@ -1,0 +1,3 @@
+# Stop after 5 epochs without a better val/pr_auc.
+early_stopping:
+  patience: 5

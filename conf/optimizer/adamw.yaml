@@ -1,0 +1,3 @@
+# AdamW (decoupled weight decay), the paper's learning rate, torch's default decay.
+name: adamw
+weight_decay: 0.01
