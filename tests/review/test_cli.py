@@ -131,28 +131,31 @@ def test_serve_binds_loopback_only_and_stops_the_viewer(trained_run, home, tmp_p
     run_dir, _ = trained_run
     path = write_tiny_episode(tmp_path / "short.mcap", tiny_frames(3))
     grpc_port, web_port = free_port(), free_port()
+    # stderr goes to a file: a pipe nobody reads while the test follows stdout could fill up and
+    # block the review on a write.
+    errors = open(tmp_path / "review.stderr", "w+")
     review = subprocess.Popen(
         [sys.executable, "-m", "roar_lab.review", str(path), "--checkpoint", str(run_dir),
          "--out", str(tmp_path / "live.rrd"), "--serve", "--serve-port", str(grpc_port),
          "--web-port", str(web_port)],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-        env={**single_thread_env(), **home})
+        stdout=subprocess.PIPE, stderr=errors, text=True, env={**single_thread_env(), **home})
     try:
         lines = []
         while not lines or not lines[-1].startswith("viewer (pid "):
             line = review.stdout.readline()
-            assert line, f"review ended early: {review.stderr.read()[-3000:]}"
+            assert line, f"review ended early: {(tmp_path / 'review.stderr').read_text()[-3000:]}"
             lines.append(line)
         viewer_pid = int(lines[-1].split("(pid ")[1].split(")")[0])
         assert f"http://127.0.0.1:{web_port}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{grpc_port}" in lines[-1]
         for port in (grpc_port, web_port):
             assert listening_addresses(port) == {"0100007F"}  # 127.0.0.1, nothing else
         review.send_signal(signal.SIGINT)
-        assert review.wait(timeout=30) == 0
+        assert review.wait(timeout=30) == 0, (tmp_path / "review.stderr").read_text()[-3000:]
     finally:
         if review.poll() is None:
             review.kill()
             review.wait()
+        errors.close()
     with pytest.raises(ProcessLookupError):
         os.kill(viewer_pid, 0)
     assert read_recording(tmp_path / "live.rrd")[0]["/short/camera/image"]["frame"] == [0, 1, 2]
