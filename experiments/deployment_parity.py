@@ -16,26 +16,15 @@ from pathlib import Path
 
 import numpy as np
 
-from roar_lab.data.episode import EpisodeReader, list_episodes
+from roar_lab.data.episode import EpisodeReader
 from roar_lab.detect import Detector
 from roar_lab.eval.metrics import average_precision
+from roar_lab.experiments.runs import read_run, split_episodes
 from roar_lab.export.__main__ import main as export_main
 from roar_lab.export.writers import cpu_has_bf16
-from roar_lab.trained import load_model
 
 AUTONOMOUS = 2
 PR_AUC_TOLERANCE = 0.005
-
-
-def episodes_of(run: Path, split: str) -> list[Path]:
-    """The run's episodes of one split (the data root its checkpoint records)."""
-    root = load_model(run)[1].data.root
-    paths = []
-    for path in list_episodes(root):
-        with EpisodeReader(path) as reader:
-            if reader.metadata.split == split:
-                paths.append(path)
-    return paths
 
 
 def replay(detector: Detector, episodes: list[Path]) -> tuple[np.ndarray, np.ndarray]:
@@ -58,7 +47,8 @@ def main() -> None:
     parser.add_argument("run", type=Path, help="a training run folder")
     parser.add_argument("--calibration-frames", type=int, default=64)
     args = parser.parse_args()
-    test, train = episodes_of(args.run, "test"), episodes_of(args.run, "train")
+    record = read_run(args.run)
+    test, train = split_episodes(record, "test"), split_episodes(record, "train")
     with tempfile.TemporaryDirectory() as folder:
         files = {"onnx fp32": (Path(folder) / "fp32.onnx", ["--format", "onnx"]),
                  "onnx int8": (Path(folder) / "int8.onnx",

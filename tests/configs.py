@@ -1,11 +1,7 @@
 """Compose the project's Hydra configs in tests (no run folder, no working-directory change)."""
 
-from roar_lab.configs import compose_config as _compose
-
-
-def compose_config(name: str, *overrides: str):
-    return _compose(name, overrides)
+from roar_lab.configs import compose_config
 
 
 def compose_train(*overrides: str):
-    return compose_config("train", *overrides)
+    return compose_config("train", overrides)

@@ -49,7 +49,8 @@ def run_batch(function: Callable[[Any], Any], items: Iterable[Any], workers: int
     """Apply `function` to every item (in `workers` processes when > 1), collecting errors."""
     items = list(items)
     outcome = BatchResult(results=[], errors=[])
-    with tqdm(total=len(items), desc=description, unit="file", disable=progress_disabled()) as progress:
+    with tqdm(total=len(items), desc=description, unit="file",
+              disable=progress_disabled()) as progress:
         if workers > 1 and len(items) > 1:
             _run_in_processes(function, items, min(workers, len(items)), outcome, progress)
         else:

@@ -11,7 +11,7 @@ import numpy as np
 from roar_lab.experiments.aggregate import best_record
 from roar_lab.experiments.names import MODEL_NAMES, PAPER_THRESHOLD
 from roar_lab.experiments.report import Table, save_figure, write_tables
-from roar_lab.experiments.runs import ensure_runs, load_run_model, run_keys, test_split_episodes
+from roar_lab.experiments.runs import ensure_runs, load_run_model, run_keys, split_episodes
 from roar_lab.experiments.synthetic import occlude_clips, occlusion_sweep, select_clips
 from roar_lab.experiments.workspace import Workspace
 from roar_lab.viz.synthetic_occlusion import SyntheticOcclusion
@@ -23,7 +23,7 @@ def run(workspace: Workspace) -> list[Path]:
     settings = workspace.scale.synthetic
     records = ensure_runs(workspace, run_keys(MODELS, ["none"], workspace.scale.seeds))
     best = {model: best_record([r for r in records if r.key.model == model]) for model in MODELS}
-    clips = select_clips(test_split_episodes(best["roar"]), settings.clip_length, settings.clips,
+    clips = select_clips(split_episodes(best["roar"]), settings.clip_length, settings.clips,
                          before_failure=False)
     if not clips:
         raise ValueError(f"no clear clips of {settings.clip_length} frames in the test split")

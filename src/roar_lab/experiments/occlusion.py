@@ -23,7 +23,7 @@ from roar_lab.experiments.names import MODEL_NAMES, MODEL_ORDER
 from roar_lab.experiments.predictions import run_predictions
 from roar_lab.experiments.report import Table, save_figure, write_tables
 from roar_lab.experiments.runs import (RunRecord, ensure_runs, load_run_model, run_keys,
-                                      test_split_episodes)
+                                      split_episodes)
 from roar_lab.experiments.scale import SyntheticSettings
 from roar_lab.experiments.synthetic import (TrunkFeatures, occlude_clips, occlusion_sweep,
                                             select_clips)
@@ -49,7 +49,7 @@ def _rate(flags: np.ndarray) -> float:
 def run(workspace: Workspace) -> list[Path]:
     settings = workspace.scale.synthetic
     records = ensure_runs(workspace, run_keys(MODEL_ORDER, ["none"], workspace.scale.seeds))
-    episodes = test_split_episodes(records[0])
+    episodes = split_episodes(records[0])
     clear = select_clips(episodes, settings.clip_length, settings.clips, before_failure=False)
     hazard = select_clips(episodes, settings.clip_length, settings.clips, before_failure=True,
                           obstacle_within_m=settings.obstacle_within_m)

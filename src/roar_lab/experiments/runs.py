@@ -29,6 +29,7 @@ from roar_lab.trained import TrainedModel, load_model
 
 log = logging.getLogger(__name__)
 
+
 @dataclass(frozen=True, order=True)
 class RunKey:
     model: str
@@ -71,17 +72,12 @@ def data_overrides(workspace: Workspace) -> list[str]:
             *workspace.scale.train_overrides]
 
 
-def compose_train_config(overrides: list[str]) -> DictConfig:
-    """The training configuration `python -m roar_lab.train OVERRIDES` would run."""
-    return compose_config("train", overrides)
-
-
 def build_feature_cache(workspace: Workspace, seeds: list[int]) -> None:
     """Fill the shared trunk-feature cache for every seed's split before runs start in parallel
     (each seed carves its own validation episodes, so its flipped frames differ)."""
     device = "cuda" if torch.cuda.is_available() else "cpu"
     for seed in seeds:
-        cfg = compose_train_config([*data_overrides(workspace), f"seed={seed}"])
+        cfg = compose_config("train", [*data_overrides(workspace), f"seed={seed}"])
         if not cfg.data.feature_cache:
             return
         model = model_from_config(cfg).to(device)
@@ -128,7 +124,8 @@ def _train_group(workspace: Workspace, model: str, ablation: str, seeds: list[in
     """One multirun; returns None on success, else what failed and where its log is."""
     folder = workspace.runs / f"{model}_{ablation}"
     folder.mkdir(parents=True, exist_ok=True)
-    log_file = folder / f"train-{time.strftime('%Y%m%d-%H%M%S')}-seeds{'_'.join(map(str, seeds))}.log"
+    stamp, seed_list = time.strftime('%Y%m%d-%H%M%S'), '_'.join(map(str, seeds))
+    log_file = folder / f"train-{stamp}-seeds{seed_list}.log"
     env = dict(os.environ)
     if workspace.scale.jobs > 1:  # parallel runs must not oversubscribe the cores
         env.setdefault("OMP_NUM_THREADS", "1")
@@ -180,7 +177,7 @@ def run_config(record: RunRecord) -> DictConfig:
     return OmegaConf.load(record.path / ".hydra" / "config.yaml")
 
 
-def test_split_episodes(record: RunRecord) -> list[Path]:
-    """The test episodes of the data a run was trained on, in order."""
+def split_episodes(record: RunRecord, split: str = "test") -> list[Path]:
+    """The episodes of one split of the data a run was trained on, in order."""
     cfg = run_config(record)
-    return [path for path in list_episodes(cfg.data.root) if read_episode_info(path).split == "test"]
+    return [path for path in list_episodes(cfg.data.root) if read_episode_info(path).split == split]

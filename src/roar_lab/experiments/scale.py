@@ -9,6 +9,7 @@ from omegaconf.errors import OmegaConfBaseException
 
 from roar_lab.configs import config_files
 
+
 @dataclass
 class InferenceSettings:
     warmup: int = 10
@@ -24,19 +25,6 @@ class SyntheticSettings:
     obstacle_within_m: float | None = 2.0
 
 
-@dataclass(frozen=True)
-class Scale:
-    name: str
-    simulator_preset: str
-    simulator_seed: int
-    pretrain_steps: int
-    seeds: int
-    jobs: int
-    train_overrides: tuple[str, ...]
-    inference: InferenceSettings = field(default_factory=InferenceSettings)
-    synthetic: SyntheticSettings = field(default_factory=SyntheticSettings)
-
-
 @dataclass
 class SimulatorSettings:
     preset: str = MISSING
@@ -44,9 +32,10 @@ class SimulatorSettings:
 
 
 @dataclass
-class ScaleFile:
-    """The schema of a `conf/scale/NAME.yaml` (MISSING: the file must set it)."""
+class Scale:
+    """A scale, as `conf/scale/NAME.yaml` sets it (MISSING: the file must set it)."""
 
+    name: str = ""  # the file's name
     simulator: SimulatorSettings = field(default_factory=SimulatorSettings)
     pretrain_steps: int = MISSING
     seeds: int = MISSING
@@ -54,6 +43,14 @@ class ScaleFile:
     train_overrides: list[str] = MISSING
     inference: InferenceSettings = field(default_factory=InferenceSettings)
     synthetic: SyntheticSettings = field(default_factory=SyntheticSettings)
+
+    @property
+    def simulator_preset(self) -> str:
+        return self.simulator.preset
+
+    @property
+    def simulator_seed(self) -> int:
+        return self.simulator.seed
 
 
 def scale_names() -> list[str]:
@@ -70,16 +67,12 @@ def load_scale(name: str) -> Scale:
 
 
 def scale_from_yaml(name: str, text: str, source: str) -> Scale:
-    """A scale file's settings, checked against ScaleFile (a missing, unknown or mistyped key is
-    a ValueError naming ``source`` and the key)."""
+    """A scale file's settings, checked against Scale (a missing, unknown or mistyped key is a
+    ValueError naming ``source`` and the key)."""
     try:
-        values: ScaleFile = OmegaConf.to_object(OmegaConf.merge(
-            OmegaConf.structured(ScaleFile), OmegaConf.create(text)))
+        scale: Scale = OmegaConf.to_object(OmegaConf.merge(
+            OmegaConf.structured(Scale), OmegaConf.create(text), {"name": name}))
     except OmegaConfBaseException as error:
         raise ValueError(f"{source}: {str(error).splitlines()[0]} "
                          f"(key: {getattr(error, 'full_key', '?')})") from error
-    return Scale(name=name, simulator_preset=values.simulator.preset,
-                 simulator_seed=values.simulator.seed, pretrain_steps=values.pretrain_steps,
-                 seeds=values.seeds, jobs=values.jobs,
-                 train_overrides=tuple(values.train_overrides), inference=values.inference,
-                 synthetic=values.synthetic)
+    return scale

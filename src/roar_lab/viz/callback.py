@@ -196,7 +196,7 @@ def _before(chunk: Chunk, epoch: int) -> bool:
 
 
 def diagnostics_from_config(cfg: DictConfig, datamodule: EpisodeDataModule) -> list[Callback]:
-    """The callbacks of the run config's `callbacks` group (conf/callbacks/)."""
+    """The diagnostics callback of the run config's `callbacks` group, if it is enabled."""
     settings = OmegaConf.to_container(cfg.callbacks.diagnostics, resolve=True)
     config = DiagnosticsConfig(**{**settings, "names": tuple(settings["names"])})
     return [TrainingDiagnostics(config, datamodule)] if config.enabled else []
