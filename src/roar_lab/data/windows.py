@@ -1,7 +1,8 @@
 """Which frames make a training sample: episode index, windows, anomaly and rebalancing.
 
 A training sample is a window of `length` contiguous frames of one episode (the paper uses 8,
-non-overlapping: stride = length). A window is *anomalous* when any of its frames has a positive
+non-overlapping: stride = length), plus one ending on the episode's last frame where the stride
+does not reach it, so that no episode's failure is left out. A window is *anomalous* when any of its frames has a positive
 failure label (the robot fails within T steps of some frame in the window), *normal* otherwise.
 
 Rebalancing, redrawn every epoch from (seed, epoch): every anomalous window is used twice, as
@@ -77,10 +78,15 @@ class Window:
 
 
 def make_windows(episodes: list[EpisodeInfo], length: int, stride: int) -> list[Window]:
-    """Windows of `length` frames every `stride` frames; episodes shorter than `length` give none."""
+    """Windows of `length` frames every `stride` frames, and one that ends on the episode's last
+    frame (the failure, in an episode that ends in one) where the stride does not reach it;
+    episodes shorter than `length` give none."""
     windows = []
     for episode_index, info in enumerate(episodes):
-        for start in range(0, info.frames - length + 1, stride):
+        starts = list(range(0, info.frames - length + 1, stride))
+        if starts and starts[-1] != info.frames - length:
+            starts.append(info.frames - length)
+        for start in starts:
             anomalous = bool(info.failure[start:start + length].any())
             windows.append(Window(episode_index, start, length, anomalous))
     return windows
