@@ -2,7 +2,8 @@
 
 Trains one model on a folder of episodes and scores it on the test split. Each run writes into its
 Hydra run folder: `.hydra/` (the resolved config), `checkpoints/` (best.ckpt by val/pr_auc,
-last.ckpt), `metrics.jsonl` / `metrics.csv`, and `scores.json` (final validation and test scores).
+last.ckpt), `metrics.jsonl` / `metrics.csv`, `learning_curve.png` (validation PR-AUC and the losses
+per epoch) and `scores.json` (final validation and test scores).
 `-m` sweeps, e.g. `python -m roar_lab.train -m model=roar,paad seed=1,2,3,4,5`.
 """
 
@@ -22,6 +23,7 @@ from roar_lab.configs import CONFIG_PATH
 from roar_lab.data.episode_data import EpisodeDataModule
 from roar_lab.engine import Callback, EarlyStopping, ModelCheckpoint, Trainer, seed_everything
 from roar_lab.viz.callback import diagnostics_from_config
+from roar_lab.viz.learning_curve import LearningCurve
 
 SCORE_KEYS = ("pr_auc", "f1", "best_threshold", "f1_at_val_threshold")
 
@@ -35,6 +37,8 @@ def make_callbacks(cfg: DictConfig, run_dir: Path, data: EpisodeDataModule) -> l
     if stopping.patience:
         callbacks.append(EarlyStopping(monitor=stopping.monitor, mode=stopping.mode,
                                        patience=stopping.patience))
+    title = f"{cfg.model.name} (ablation {cfg.ablation.name}), seed {cfg.seed}: {run_dir.name}"
+    callbacks.append(LearningCurve(run_dir, title))
     return callbacks + diagnostics_from_config(cfg, data)
 
 

@@ -34,6 +34,7 @@ def test_multirun_gives_one_run_folder_per_job(sweep):
         assert (run_dir / ".hydra" / "config.yaml").exists()
         assert (run_dir / "checkpoints" / "last.ckpt").exists()
         assert (run_dir / "metrics.jsonl").read_text().strip()
+        assert (run_dir / "learning_curve.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
         scores = json.loads((run_dir / "scores.json").read_text())
         assert 0.0 <= scores["test/pr_auc"] <= 1.0 and "val/best_threshold" in scores
     lines = result.stdout.splitlines()
