@@ -1,0 +1,106 @@
+"""Bootstrap confidence intervals over test episodes and seeds, and paired differences.
+
+A group of runs (a model over its seeds) is scored on one test split. Each bootstrap draw
+resamples the test episodes (whole episodes, with replacement: frames of one episode are not
+independent) and the seeds (with replacement), scores every drawn seed's run on the drawn
+episodes and averages over the drawn seeds. Groups scored with the same ``Resamples`` share every
+draw, so the difference of two groups' draws is paired by episode and by seed: its interval says
+whether one model beats the other beyond what another test day or other seeds could change.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+CONFIDENCE = 0.95
+Statistic = Callable[[np.ndarray, np.ndarray], float]  # (labels, scores) of the drawn frames
+
+
+@dataclass(frozen=True)
+class Resamples:
+    """Bootstrap draws: episode indices (draws, episodes) and seed positions (draws, seeds)."""
+
+    episodes: np.ndarray
+    seeds: np.ndarray
+
+    @property
+    def draws(self) -> int:
+        return len(self.episodes)
+
+
+def draw_resamples(episodes: int, seeds: int, draws: int, seed: int = 0) -> Resamples:
+    """``draws`` resamples of ``episodes`` test episodes and ``seeds`` seed positions."""
+    if episodes < 1 or seeds < 1 or draws < 1:
+        raise ValueError(f"bootstrap needs episodes, seeds and draws >= 1, got {episodes}, "
+                         f"{seeds}, {draws}")
+    rng = np.random.default_rng(seed)
+    return Resamples(rng.integers(0, episodes, (draws, episodes)),
+                     rng.integers(0, seeds, (draws, seeds)))
+
+
+@dataclass(frozen=True)
+class RunScores:
+    """One run's test labels and scores, and which episode each frame belongs to."""
+
+    labels: np.ndarray  # (frames, ...) binary
+    scores: np.ndarray  # (frames, ...) like labels
+    episode: np.ndarray  # (frames,) episode index, 0 .. episodes - 1
+
+    def by_episode(self, episodes: int) -> list[tuple[np.ndarray, np.ndarray]]:
+        order = np.argsort(self.episode, kind="stable")
+        bounds = np.searchsorted(self.episode[order], np.arange(episodes + 1))
+        return [(self.labels[order[a:b]], self.scores[order[a:b]])
+                for a, b in zip(bounds[:-1], bounds[1:])]
+
+
+def bootstrap(runs: list[RunScores], statistics: list[Statistic], resamples: Resamples
+              ) -> np.ndarray:
+    """(draws,) mean over the drawn seeds of each drawn run's statistic on the drawn episodes.
+
+    ``runs`` are in seed order (the seed positions index them), ``statistics[i]`` scores run i
+    (e.g. F1 at that run's own threshold).
+    """
+    if len(runs) != resamples.seeds.shape[1] or len(statistics) != len(runs):
+        raise ValueError(f"{len(runs)} runs and {len(statistics)} statistics for resamples of "
+                         f"{resamples.seeds.shape[1]} seeds")
+    episodes = resamples.episodes.shape[1]
+    per_run = [run.by_episode(episodes) for run in runs]
+    values = np.empty((resamples.draws, len(runs)))
+    for draw, drawn_episodes in enumerate(resamples.episodes):
+        for position in np.unique(resamples.seeds[draw]):
+            parts = per_run[position]
+            labels = np.concatenate([parts[i][0] for i in drawn_episodes])
+            scores = np.concatenate([parts[i][1] for i in drawn_episodes])
+            values[draw, position] = statistics[position](labels, scores)
+    drawn = np.take_along_axis(values, resamples.seeds, axis=1)
+    return np.nanmean(drawn, axis=1)
+
+
+def interval(draws: np.ndarray, confidence: float = CONFIDENCE) -> tuple[float, float]:
+    """The percentile interval of bootstrap draws (NaN draws ignored)."""
+    finite = np.asarray(draws, dtype=float)
+    finite = finite[np.isfinite(finite)]
+    if finite.size == 0:
+        return float("nan"), float("nan")
+    tail = (1.0 - confidence) / 2 * 100
+    low, high = np.percentile(finite, [tail, 100 - tail])
+    return float(low), float(high)
+
+
+def compare(first: np.ndarray, second: np.ndarray, confidence: float = CONFIDENCE
+            ) -> tuple[str, float, tuple[float, float]]:
+    """("higher" | "lower" | "not resolved", mean difference, its interval) of first - second,
+    paired draw by draw."""
+    difference = np.asarray(first, dtype=float) - np.asarray(second, dtype=float)
+    low, high = interval(difference, confidence)
+    verdict = "higher" if low > 0 else "lower" if high < 0 else "not resolved"
+    return verdict, float(np.nanmean(difference)), (low, high)
+
+
+def format_interval(low: float, high: float, digits: int = 3) -> str:
+    if not (np.isfinite(low) and np.isfinite(high)):
+        return "n/a"
+    return f"[{low:.{digits}f}, {high:.{digits}f}]"

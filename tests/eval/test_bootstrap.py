@@ -1,0 +1,71 @@
+"""Bootstrap intervals over episodes and seeds, and paired comparisons."""
+
+import numpy as np
+import pytest
+
+from roar_lab.eval.bootstrap import (RunScores, bootstrap, compare, draw_resamples,
+                                     format_interval, interval)
+from roar_lab.eval.metrics import average_precision
+
+EPISODES, FRAMES = 30, 40
+
+
+def make_run(rng, skill: float, labels=None, noise=None) -> RunScores:
+    """Scores that rank the positive frames higher the more `skill`."""
+    if labels is None:
+        labels = (rng.random((EPISODES * FRAMES, 2)) < 0.1).astype(np.uint8)
+    if noise is None:
+        noise = rng.normal(size=labels.shape)
+    episode = np.repeat(np.arange(EPISODES), FRAMES)
+    return RunScores(labels, skill * labels + noise, episode)
+
+
+def test_draws_are_seeded_and_cover_the_estimate():
+    rng = np.random.default_rng(0)
+    runs = [make_run(rng, 1.0) for _ in range(3)]
+    first = bootstrap(runs, [average_precision] * 3, draw_resamples(EPISODES, 3, 200, seed=4))
+    again = bootstrap(runs, [average_precision] * 3, draw_resamples(EPISODES, 3, 200, seed=4))
+    np.testing.assert_array_equal(first, again)
+    low, high = interval(first)
+    estimate = np.mean([average_precision(r.labels, r.scores) for r in runs])
+    assert low < estimate < high and high - low < 0.3
+
+
+def test_a_better_model_is_resolved_and_a_copy_is_not():
+    rng = np.random.default_rng(1)
+    resamples = draw_resamples(EPISODES, 3, 300, seed=0)
+    weak = [make_run(rng, 0.5) for _ in range(3)]
+    strong = [make_run(rng, 2.5, labels=run.labels) for run in weak]
+    weak_draws = bootstrap(weak, [average_precision] * 3, resamples)
+    strong_draws = bootstrap(strong, [average_precision] * 3, resamples)
+    verdict, difference, (low, high) = compare(strong_draws, weak_draws)
+    assert verdict == "higher" and low > 0 and difference > 0.2
+    assert compare(weak_draws, strong_draws)[0] == "lower"
+    assert compare(weak_draws, weak_draws.copy())[0] == "not resolved"
+
+
+def test_pairing_resolves_a_small_consistent_gain_that_the_intervals_alone_do_not():
+    rng = np.random.default_rng(2)
+    resamples = draw_resamples(EPISODES, 3, 300, seed=0)
+    base = [make_run(rng, 1.0) for _ in range(3)]
+    better = [make_run(rng, 1.08, labels=run.labels, noise=run.scores - run.labels)
+              for run in base]
+    base_draws = bootstrap(base, [average_precision] * 3, resamples)
+    better_draws = bootstrap(better, [average_precision] * 3, resamples)
+    assert interval(better_draws)[0] < interval(base_draws)[1]  # the intervals overlap
+    assert compare(better_draws, base_draws)[0] == "higher"
+
+
+def test_each_run_uses_its_own_statistic_and_mismatches_are_refused():
+    rng = np.random.default_rng(3)
+    runs = [make_run(rng, 1.0) for _ in range(2)]
+    resamples = draw_resamples(EPISODES, 2, 50)
+    constant = bootstrap(runs, [lambda labels, scores: 1.0, lambda labels, scores: 0.0],
+                         resamples)
+    assert np.all((constant >= 0) & (constant <= 1)) and 0 < constant.mean() < 1
+    with pytest.raises(ValueError, match="3 runs"):
+        bootstrap(runs + runs[:1], [average_precision] * 3, resamples)
+    with pytest.raises(ValueError, match=">= 1"):
+        draw_resamples(0, 3, 10)
+    assert format_interval(0.1234, 0.5) == "[0.123, 0.500]"
+    assert format_interval(float("nan"), 0.5) == "n/a"
