@@ -27,8 +27,8 @@ def fabricate_run(runs: Path, model: str, ablation: str, seed: int, scores: dict
         frames = len(labels)
         np.savez(path / "predictions_test.npz", failure_probs=probs, failure_labels=labels,
                  occlusion_labels=occlusion if occlusion is not None else np.zeros((frames, 2)),
-                 episode=np.zeros(frames, int), frame=np.arange(frames),
-                 episode_paths=np.array(["episode.mcap"]))
+                 episode=np.arange(frames) // 10, frame=np.arange(frames) % 10,
+                 episode_paths=np.array([f"episode{i}.mcap" for i in range((frames + 9) // 10)]))
     return path
 
 

@@ -9,6 +9,7 @@ pretrain_steps: 100
 seeds: 5
 jobs: 2  # two single-threaded training processes, one per core
 train_overrides: [experiment=demo, trainer.max_epochs=12, data.num_workers=0, callbacks=none]
+bootstrap_draws: 1000  # resamples of test episodes and seeds behind each 95 % interval
 inference:
   warmup: 10
   steps: 50
@@ -18,3 +19,4 @@ synthetic:
   clips: 40
   mode: dark
   obstacle_within_m: 2.0
+  alarm_recall: 0.6

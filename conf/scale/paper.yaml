@@ -7,6 +7,7 @@ pretrain_steps: 2000
 seeds: 5  # paper: averages over 5 trainings
 jobs: 1
 train_overrides: [trainer=gpu, data.num_workers=4]
+bootstrap_draws: 1000  # resamples of test episodes and seeds behind each 95 % interval
 inference:
   warmup: 20
   steps: 200
@@ -16,3 +17,4 @@ synthetic:
   clips: 200
   mode: dark
   obstacle_within_m: 2.0
+  alarm_recall: 0.6

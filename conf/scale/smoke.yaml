@@ -6,6 +6,7 @@ pretrain_steps: 0  # a seeded random trunk: nothing to learn from in a minute
 seeds: 1
 jobs: 1  # training processes at once
 train_overrides: [experiment=smoke, callbacks=none]
+bootstrap_draws: 200  # resamples of test episodes and seeds behind each 95 % interval
 inference:  # Table II: batch-1 step latency
   warmup: 1
   steps: 3
@@ -15,3 +16,4 @@ synthetic:  # Fig. 5 and the occlusion robustness table
   clips: 4  # clear clips (and clips before a failure) per k
   mode: dark  # roar_lab.viz.synthetic_occlusion modes: dark, blur
   obstacle_within_m: 2.0  # miss clips: an obstacle this close ahead (simulator truth); null = any failure
+  alarm_recall: 0.6  # each model's threshold gives it this validation recall (occlusion table)

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from roar_lab.eval.bootstrap import (RunScores, bootstrap, compare, draw_resamples,
-                                     format_interval, interval)
+from roar_lab.eval.bootstrap import (RunScores, bootstrap, bootstrap_rates, compare,
+                                     draw_resamples, format_interval, interval)
 from roar_lab.eval.metrics import average_precision
 
 EPISODES, FRAMES = 30, 40
@@ -69,3 +69,17 @@ def test_each_run_uses_its_own_statistic_and_mismatches_are_refused():
         draw_resamples(0, 3, 10)
     assert format_interval(0.1234, 0.5) == "[0.123, 0.500]"
     assert format_interval(float("nan"), 0.5) == "n/a"
+
+
+def test_rates_resample_whole_episodes_and_skip_empty_ones():
+    episodes = np.repeat(np.arange(4), 5)
+    flags = [np.r_[np.ones(5), np.zeros(15)], np.r_[np.ones(10), np.zeros(10)]]
+    resamples = draw_resamples(4, 2, 500, seed=1)
+    draws = bootstrap_rates(flags, [episodes, episodes], resamples)
+    assert draws.shape == (500,) and np.all((draws >= 0) & (draws <= 1))
+    assert abs(draws.mean() - 0.375) < 0.05  # the mean of the two runs' rates, 0.25 and 0.5
+    one_episode = draw_resamples(4, 2, 1)
+    one_episode.episodes[:] = 0  # every drawn episode is episode 0: both runs' flags all set
+    np.testing.assert_allclose(bootstrap_rates(flags, [episodes, episodes], one_episode), [1.0])
+    empty = bootstrap_rates([np.zeros(0)] * 2, [np.zeros(0, int)] * 2, resamples)
+    assert np.isnan(empty).all()

@@ -75,7 +75,8 @@ def read_csv(path):
 def test_table1_from_run_folders_in_the_papers_layout(tmp_path):
     workspace = workspace_with_runs(tmp_path, MODEL_ORDER, ["none"])
     written = table1.run(workspace)  # every run is finished: nothing is trained
-    assert {path.name for path in written} == {"table1.md", "table1.csv", "table1_pr_curves.png"}
+    assert {path.name for path in written} == {"table1.md", "table1.csv", "table1_bootstrap.npz",
+                                               "table1_pr_curves.png"}
     rows = read_csv(tmp_path / "table1.csv")
     assert [row["Model"] for row in rows] == ["CNN-LSTM", "IO-ROAR", "NMFNet", "Graph Fusion",
                                              "PAAD", "ROAR"]
@@ -83,9 +84,16 @@ def test_table1_from_run_folders_in_the_papers_layout(tmp_path):
     roar = rows[-1]
     assert float(roar["Average PR-AUC"]) == pytest.approx(0.605)
     assert float(roar["Best PR-AUC"]) == pytest.approx(0.61) and roar["Best seed"] == "1"
-    assert float(roar["Average F1 @ val threshold"]) == pytest.approx(0.605 / 3)
+    assert float(roar["Average F1"]) == pytest.approx(0.605 / 3)  # at the validation threshold
+    assert float(roar["Average F1 @ 0.5"]) == pytest.approx(0.605 / 2)
+    for column in ("Average PR-AUC 95% CI", "Average F1 95% CI", "Average F1 @ 0.5 95% CI"):
+        low, high = (float(v) for v in roar[column].strip("[]").split(","))
+        assert 0.0 <= low <= high <= 1.0
     markdown = (tmp_path / "table1.md").read_text()
-    assert "| ROAR | Multi-Modal | 0.605 | " in markdown and "| 0.610 | 0.305 |" in markdown
+    assert "| ROAR | Multi-Modal | 0.605 | [" in markdown and "| 0.610 | 0.305 |" in markdown
+    assert "bootstrap over test episodes and seeds" in markdown
+    with np.load(tmp_path / "table1_bootstrap.npz") as draws:
+        assert draws["ROAR|Average PR-AUC"].shape == (workspace.scale.bootstrap_draws,)
     assert "smoke scale" in markdown and "Machine:" in markdown
     assert (tmp_path / "table1_pr_curves.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
@@ -106,11 +114,33 @@ def test_summary_checks_claims_on_the_tables_present(tmp_path):
         "Fixed Occlusion,0.45,0.7\nROAR,0.55,0.65\n")
     summary.run(Workspace(tmp_path, load_scale("smoke")))
     claims = {row["Claim"]: row for row in read_csv(tmp_path / "summary.csv")}
-    assert claims["ROAR beats No State on average PR-AUC"]["Holds here"] == "yes"
+    assert claims["ROAR beats No State on average PR-AUC"]["Holds here"] == "holds"
     best = claims["The best ROAR seed has the highest best-seed PR-AUC of the ablations"]
-    assert best["Holds here"] == "no" and "Fixed Occlusion 0.700" in best["Numbers"]
+    assert best["Holds here"] == "does not hold" and "Fixed Occlusion 0.700" in best["Numbers"]
     assert len(claims) == 4  # only Table III's claims: the others' tables are not there
     assert "Not checked" in (tmp_path / "summary.md").read_text()
+
+
+def test_claims_with_bootstrap_draws_are_paired_and_can_be_unresolved(tmp_path):
+    from roar_lab.experiments import summary
+    (tmp_path / "table3.csv").write_text(
+        "Model,Average PR-AUC,Best PR-AUC\nNo State,0.50,0.6\nNo Occlusion,0.40,0.5\n"
+        "Fixed Occlusion,0.56,0.7\nROAR,0.55,0.65\n")
+    rng = np.random.default_rng(0)
+    shared = rng.normal(0.5, 0.05, 1000)  # what every row's draw shares: the drawn episodes
+    np.savez(tmp_path / "table3_bootstrap.npz", **{
+        "ROAR|Average PR-AUC": shared + 0.05,
+        "No State|Average PR-AUC": shared + rng.normal(0.0, 0.005, 1000),  # below ROAR
+        "No Occlusion|Average PR-AUC": shared - 0.1,
+        "Fixed Occlusion|Average PR-AUC": shared + 0.05 + rng.normal(0.0, 0.02, 1000)})
+    summary.run(Workspace(tmp_path, load_scale("smoke")))
+    claims = {row["Claim"]: row for row in read_csv(tmp_path / "summary.csv")}
+    no_state = claims["ROAR beats No State on average PR-AUC"]
+    assert no_state["Holds here"] == "holds" and "95% CI [" in no_state["Numbers"]
+    # Fixed Occlusion's table mean is higher, but the paired difference straddles 0
+    assert claims["ROAR beats Fixed Occlusion on average PR-AUC"]["Holds here"] == "not resolved"
+    assert claims["ROAR beats No Occlusion on average PR-AUC"]["Holds here"] == "holds"
+    assert "interval of the paired difference" in (tmp_path / "summary.md").read_text()
 
 
 def test_multiruns_deal_seeds_over_the_jobs():

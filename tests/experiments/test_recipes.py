@@ -41,7 +41,8 @@ def test_every_recipe_writes_its_table_and_figures(smoke_out):
         assert (smoke_out / f"{figure}.png").read_bytes()[:4] == b"\x89PNG"
     assert (smoke_out / "fig4.rrd").stat().st_size > 0
     claims = rows(smoke_out / "summary.csv")
-    assert len(claims) == 14 and {row["Holds here"] for row in claims} <= {"yes", "no"}
+    assert len(claims) == 14 and {row["Holds here"] for row in claims} <= {
+        "holds", "does not hold", "not resolved"}
 
 
 def test_runs_are_shared_between_recipes(smoke_out):

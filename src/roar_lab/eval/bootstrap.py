@@ -75,8 +75,31 @@ def bootstrap(runs: list[RunScores], statistics: list[Statistic], resamples: Res
             labels = np.concatenate([parts[i][0] for i in drawn_episodes])
             scores = np.concatenate([parts[i][1] for i in drawn_episodes])
             values[draw, position] = statistics[position](labels, scores)
-    drawn = np.take_along_axis(values, resamples.seeds, axis=1)
-    return np.nanmean(drawn, axis=1)
+    return _mean_over_seeds(np.take_along_axis(values, resamples.seeds, axis=1))
+
+
+def bootstrap_rates(flags: list[np.ndarray], episodes: list[np.ndarray], resamples: Resamples
+                    ) -> np.ndarray:
+    """(draws,) like ``bootstrap`` for a rate: the share of set ``flags[i]`` (run i's frames or
+    clips, from episodes ``episodes[i]``) over the drawn episodes, averaged over the drawn seeds."""
+    if len(flags) != resamples.seeds.shape[1] or len(episodes) != len(flags):
+        raise ValueError(f"{len(flags)} runs for resamples of {resamples.seeds.shape[1]} seeds")
+    count = resamples.episodes.shape[1]
+    weights = np.stack([np.bincount(draw, minlength=count) for draw in resamples.episodes])
+    hits = np.stack([np.bincount(e, weights=np.asarray(f, dtype=float), minlength=count)
+                     for f, e in zip(flags, episodes)])
+    totals = np.stack([np.bincount(e, minlength=count) for e in episodes]).astype(float)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        rates = (weights @ hits.T) / (weights @ totals.T)  # (draws, runs)
+    return _mean_over_seeds(np.take_along_axis(rates, resamples.seeds, axis=1))
+
+
+def _mean_over_seeds(values: np.ndarray) -> np.ndarray:
+    """Row means over the finite values (NaN where a row has none)."""
+    finite = np.isfinite(values)
+    sums = np.where(finite, values, 0.0).sum(axis=1)
+    counts = finite.sum(axis=1)
+    return np.divide(sums, counts, out=np.full(len(values), np.nan), where=counts > 0)
 
 
 def interval(draws: np.ndarray, confidence: float = CONFIDENCE) -> tuple[float, float]:

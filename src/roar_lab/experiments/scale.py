@@ -23,6 +23,7 @@ class SyntheticSettings:
     clips: int = 40
     mode: str = "dark"
     obstacle_within_m: float | None = 2.0
+    alarm_recall: float = 0.6  # every model's threshold gives it this validation recall
 
 
 @dataclass
@@ -41,6 +42,7 @@ class Scale:
     seeds: int = MISSING
     jobs: int = MISSING
     train_overrides: list[str] = MISSING
+    bootstrap_draws: int = 1000  # resamples of test episodes and seeds behind every interval
     inference: InferenceSettings = field(default_factory=InferenceSettings)
     synthetic: SyntheticSettings = field(default_factory=SyntheticSettings)
 

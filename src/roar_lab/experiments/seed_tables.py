@@ -1,42 +1,101 @@
-"""Tables I and III: groups of runs over seeds in the paper's layout, plus PR curves.
+"""Tables I and III: groups of runs over seeds in the paper's layout, with intervals, PR curves.
 
-Columns: the paper's (mean and best-seed PR-AUC and F1 at 0.5), then the spread over seeds and
-the F1 at the threshold tuned on the validation split (the paper notes F1 depends on it).
+Columns: the mean over seeds of the test PR-AUC, of the F1 at each run's validation-tuned
+threshold (the main F1) and of the F1 at 0.5 (the paper's column), each with its 95 % bootstrap
+interval over test episodes and seeds (`roar_lab.eval.bootstrap`), then the best seed's (paper)
+and the spread over seeds. The bootstrap draws of every row go to `NAME_bootstrap.npz`, so that
+the claims compare rows draw by draw, paired by episode and seed.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 
 import matplotlib.pyplot as plt
+import numpy as np
 
-from roar_lab.eval.metrics import precision_recall_curve
+from roar_lab.atomic import atomic_output
+from roar_lab.eval.bootstrap import (RunScores, Statistic, bootstrap, draw_resamples,
+                                     format_interval, interval)
+from roar_lab.eval.metrics import average_precision, f1_score, precision_recall_curve
 from roar_lab.experiments.aggregate import best_record, summarise
 from roar_lab.experiments.predictions import run_predictions
 from roar_lab.experiments.report import Table, save_figure
 from roar_lab.experiments.runs import RunRecord
 
 METRICS = ("test/pr_auc", "test/f1", "test/f1_at_val_threshold", "test/positive_rate")
-SUMMARY_COLUMNS = ["Average PR-AUC", "Average F1", "Best PR-AUC", "Best F1", "PR-AUC std",
-                   "Average F1 @ val threshold", "Seeds", "Best seed"]
+# column -> (the runs' score it averages, the statistic its interval bootstraps)
+MEANS = {"Average PR-AUC": "test/pr_auc", "Average F1": "test/f1_at_val_threshold",
+         "Average F1 @ 0.5": "test/f1"}
+SUMMARY_COLUMNS = [column for mean in MEANS for column in (mean, f"{mean} 95% CI")] + [
+    "Best PR-AUC", "Best F1 @ 0.5", "PR-AUC std", "Seeds", "Best seed"]
 
 
-def seed_table(title: str, groups: list[tuple[list, list[RunRecord]]], label_columns: list[str]
-               ) -> Table:
-    """One row per group: its labels (e.g. model and modality), then the seed summary."""
+@dataclass(frozen=True)
+class SeedGroup:
+    """A table row: its label cells (the first names it) and its runs, one per seed."""
+
+    labels: list
+    records: list[RunRecord]
+    scores: list[RunScores]  # the runs' test predictions, in the records' order
+
+    @property
+    def name(self) -> str:
+        return str(self.labels[0])
+
+
+def group_from_runs(labels: list, records: list[RunRecord]) -> SeedGroup:
+    records = sorted(records, key=lambda record: record.key.seed)
+    return SeedGroup(labels, records, [test_scores(record.path) for record in records])
+
+
+def test_scores(run: Path) -> RunScores:
+    predictions = run_predictions(run, "test")
+    return RunScores(predictions.failure_labels, predictions.failure_probs, predictions.episode)
+
+
+def _statistics(column: str, records: list[RunRecord]) -> list[Statistic]:
+    if column == "Average PR-AUC":
+        return [average_precision] * len(records)
+    if column == "Average F1":
+        return [partial(f1_score, threshold=float(record.scores["val/best_threshold"]))
+                for record in records]
+    return [partial(f1_score, threshold=0.5)] * len(records)
+
+
+def seed_table(title: str, groups: list[SeedGroup], label_columns: list[str], draws: int,
+               draws_path: Path) -> Table:
+    """One row per group: its labels, then the seed summary with intervals; the bootstrap
+    draws (``draws`` per mean) saved to ``draws_path``."""
     table = Table(title, label_columns + SUMMARY_COLUMNS)
-    positive_rates = []
-    for labels, records in groups:
-        summary = summarise(records, METRICS)
+    positive_rates, saved = [], {}
+    for group in groups:
+        summary = summarise(group.records, METRICS)
         positive_rates.append(summary.mean["test/positive_rate"])
-        table.add(*labels, summary.mean["test/pr_auc"], summary.mean["test/f1"],
-                  summary.best["test/pr_auc"], summary.best["test/f1"], summary.std["test/pr_auc"],
-                  summary.mean["test/f1_at_val_threshold"], summary.runs, summary.best_seed)
+        episodes = 1 + max(int(scores.episode.max()) for scores in group.scores)
+        resamples = draw_resamples(episodes, len(group.records), draws)
+        cells = []
+        for column, score in MEANS.items():
+            values = bootstrap(group.scores, _statistics(column, group.records), resamples)
+            saved[f"{group.name}|{column}"] = values
+            cells += [summary.mean[score], format_interval(*interval(values))]
+        table.add(*group.labels, *cells, summary.best["test/pr_auc"], summary.best["test/f1"],
+                  summary.std["test/pr_auc"], summary.runs, summary.best_seed)
+    with atomic_output(draws_path) as file:
+        np.savez(file, **saved)
     if positive_rates:
-        table.notes.append(f"Test split; chance PR-AUC (positive (frame, step) rate) = "
-                           f"{max(positive_rates):.3f}. F1 at 0.5 unless stated; best = the seed "
-                           f"with the highest test PR-AUC (paper).")
+        table.notes.append(
+            f"Test split; chance PR-AUC (positive (frame, step) rate) = {max(positive_rates):.3f}. "
+            f"Means over seeds; 95% CI: percentile bootstrap over test episodes and seeds "
+            f"({draws} draws). F1 at each run's validation-tuned threshold, and at 0.5 (paper); "
+            f"best = the seed with the highest test PR-AUC (paper).")
     return table
+
+
+def draws_file(root: Path, name: str) -> Path:
+    return root / f"{name}_bootstrap.npz"
 
 
 def best_runs(groups: list[tuple[str, list[RunRecord]]]) -> list[tuple[str, RunRecord]]:

@@ -1,63 +1,99 @@
 """The paper's claims checked against this folder's tables (`DIR/summary.md`, `summary.csv`).
 
 Reads the CSV tables the other recipes wrote (only the ones present) and states, claim by claim,
-what the paper reports and whether it holds here, with the numbers it rests on.
+what the paper reports and whether it holds here, with the numbers it rests on. Where a table
+saved bootstrap draws (`NAME_bootstrap.npz`: Tables I and III, the occlusion table), two rows are
+compared draw by draw, paired by test episode and seed: a claim `holds` or `does not hold` when
+the 95 % interval of the difference excludes 0, and is `not resolved` when it contains 0. Other
+claims (timings, Fig. 5) compare the table's numbers.
 """
 
 from __future__ import annotations
 
 import csv
-import operator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
+import numpy as np
+
+from roar_lab.eval.bootstrap import compare, format_interval
 from roar_lab.experiments.report import Table, write_tables
+from roar_lab.experiments.seed_tables import draws_file
 from roar_lab.experiments.workspace import Workspace
 
 MEANINGFUL_CHANGE = 1e-3  # a score change smaller than this counts as no change
+HOLDS, FAILS, UNRESOLVED = "holds", "does not hold", "not resolved"
+Check = Callable[[dict, dict], tuple[str, str]]  # (rows by name, draws by "row|column")
 
 
 @dataclass(frozen=True)
 class Claim:
     source: str  # the table the claim is checked on
     text: str
-    check: Callable[[dict], tuple[bool, str]]  # rows by name -> (holds, the numbers)
+    check: Check  # -> (verdict, the numbers)
 
 
-def _greater(a: str, b: str, column: str, holds=operator.gt
-             ) -> Callable[[dict], tuple[bool, str]]:
-    def check(rows: dict) -> tuple[bool, str]:
+def _verdict(holds: bool) -> str:
+    return HOLDS if holds else FAILS
+
+
+def _paired(a: str, b: str, column: str, draws: dict, sign: int) -> tuple[str, str] | None:
+    """The verdict on "a is higher (sign 1) / lower (sign -1) than b" from paired draws."""
+    first, second = draws.get(f"{a}|{column}"), draws.get(f"{b}|{column}")
+    if first is None or second is None:
+        return None
+    direction, difference, (low, high) = compare(first, second)
+    wanted = "higher" if sign > 0 else "lower"
+    verdict = UNRESOLVED if direction == "not resolved" else _verdict(direction == wanted)
+    return verdict, f"difference {difference:+.3f}, 95% CI {format_interval(low, high)}"
+
+
+def _greater(a: str, b: str, column: str, sign: int = 1) -> Check:
+    def check(rows: dict, draws: dict) -> tuple[str, str]:
         left, right = float(rows[a][column]), float(rows[b][column])
-        return holds(left, right), f"{a} {left:.3f} vs {b} {right:.3f}"
+        numbers = f"{a} {left:.3f} vs {b} {right:.3f}"
+        paired = _paired(a, b, column, draws, sign)
+        if paired is not None:
+            return paired[0], f"{numbers}; {paired[1]}"
+        return _verdict(sign * (left - right) > 0), numbers
     return check
 
 
-def _lower(a: str, b: str, column: str) -> Callable[[dict], tuple[bool, str]]:
-    return _greater(a, b, column, holds=operator.lt)
+def _lower(a: str, b: str, column: str) -> Check:
+    return _greater(a, b, column, sign=-1)
 
 
-def _highest(name: str, column: str) -> Callable[[dict], tuple[bool, str]]:
-    def check(rows: dict) -> tuple[bool, str]:
+def _highest(name: str, column: str) -> Check:
+    def check(rows: dict, draws: dict) -> tuple[str, str]:
         values = {key: float(row[column]) for key, row in rows.items()}
         best = max(values, key=values.get)
-        return best == name, f"highest: {best} {values[best]:.3f}; {name} {values[name]:.3f}"
+        numbers = f"highest: {best} {values[best]:.3f}; {name} {values[name]:.3f}"
+        verdicts = [_paired(name, other, column, draws, 1) for other in values if other != name]
+        if not verdicts or any(v is None for v in verdicts):
+            return _verdict(best == name), numbers
+        if any(verdict == FAILS for verdict, _ in verdicts):
+            return FAILS, f"{numbers} (beaten beyond the interval)"
+        if all(verdict == HOLDS for verdict, _ in verdicts):
+            return HOLDS, f"{numbers} (every difference resolved)"
+        return UNRESOLVED, f"{numbers} (some differences within the interval)"
     return check
 
 
-def _fig5_rise(k: int) -> Callable[[dict], tuple[bool, str]]:
-    def check(rows: dict) -> tuple[bool, str]:
+def _fig5_rise(k: int) -> Check:
+    def check(rows: dict, draws: dict) -> tuple[str, str]:
         rise = {model: float(rows[str(k)][f"{model} mean score"]) - float(rows["0"][f"{model} mean score"])
                 for model in ("PAAD", "ROAR")}
-        return rise["ROAR"] < rise["PAAD"] - MEANINGFUL_CHANGE, (f"score rise from k=0 to k={k}: PAAD "
-                                             f"{rise['PAAD']:+.3f}, ROAR {rise['ROAR']:+.3f}")
+        return _verdict(rise["ROAR"] < rise["PAAD"] - MEANINGFUL_CHANGE), (
+            f"score rise from k=0 to k={k}: PAAD {rise['PAAD']:+.3f}, ROAR {rise['ROAR']:+.3f}")
     return check
 
 
-def _fig5_grows(rows: dict) -> tuple[bool, str]:
+def _fig5_grows(rows: dict, draws: dict) -> tuple[str, str]:
     ks = sorted(rows, key=int)
     first, last = float(rows[ks[0]]["ROAR mean score"]), float(rows[ks[-1]]["ROAR mean score"])
-    return last > first + MEANINGFUL_CHANGE, f"ROAR mean score k={ks[0]}: {first:.3f}, k={ks[-1]}: {last:.3f}"
+    return _verdict(last > first + MEANINGFUL_CHANGE), (
+        f"ROAR mean score k={ks[0]}: {first:.3f}, k={ks[-1]}: {last:.3f}")
 
 
 CLAIMS = (
@@ -93,6 +129,14 @@ def read_rows(path: Path, key: str) -> dict[str, dict]:
         return {row[key]: row for row in csv.DictReader(handle)}
 
 
+def read_draws(root: Path, source: str) -> dict[str, np.ndarray]:
+    path = draws_file(root, source)
+    if not path.exists():
+        return {}
+    with np.load(path) as stored:
+        return {key: stored[key] for key in stored.files}
+
+
 def run(workspace: Workspace) -> list[Path]:
     table = Table("The paper's claims, checked on this folder's results",
                   ["Claim", "Checked on", "Holds here", "Numbers"])
@@ -104,10 +148,12 @@ def run(workspace: Workspace) -> list[Path]:
             continue
         rows = read_rows(path, "k" if claim.source == "fig5" else "Model")
         try:
-            holds, numbers = claim.check(rows)
+            verdict, numbers = claim.check(rows, read_draws(workspace.root, claim.source))
         except (KeyError, ValueError) as error:
-            holds, numbers = False, f"cannot check: {error}"
-        table.add(claim.text, claim.source, "yes" if holds else "no", numbers)
+            verdict, numbers = UNRESOLVED, f"cannot check: {error}"
+        table.add(claim.text, claim.source, verdict, numbers)
+    table.notes.append("Holds / does not hold: where the table has bootstrap draws, the 95 % "
+                       "interval of the paired difference excludes 0; not resolved: it contains 0.")
     if missing:
         table.notes.append(f"Not checked (recipe not run in this folder): "
                            f"{', '.join(sorted(set(missing)))}.")
