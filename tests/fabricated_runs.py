@@ -24,11 +24,25 @@ def fabricate_run(runs: Path, model: str, ablation: str, seed: int, scores: dict
     checkpoint.write_bytes(b"")
     os.utime(checkpoint, (1_000_000, 1_000_000))
     if labels is not None:
-        frames = len(labels)
-        np.savez(path / "predictions_test.npz", failure_probs=probs, failure_labels=labels,
-                 occlusion_labels=occlusion if occlusion is not None else np.zeros((frames, 2)),
-                 episode=np.arange(frames) // 10, frame=np.arange(frames) % 10,
-                 episode_paths=np.array([f"episode{i}.mcap" for i in range((frames + 9) // 10)]))
+        save_predictions(path, labels, probs, occlusion)
+    return path
+
+
+def save_predictions(path: Path, labels, probs, occlusion=None, split: str = "test") -> None:
+    """PATH/predictions_SPLIT.npz in episodes of 10 frames."""
+    frames = len(labels)
+    np.savez(path / f"predictions_{split}.npz", failure_probs=probs, failure_labels=labels,
+             occlusion_labels=occlusion if occlusion is not None else np.zeros((frames, 2)),
+             episode=np.arange(frames) // 10, frame=np.arange(frames) % 10,
+             episode_paths=np.array([f"episode{i}.mcap" for i in range((frames + 9) // 10)]))
+
+
+def fabricate_reference_run(root: Path, seed: int, scores: dict, labels, probs) -> Path:
+    """ROOT/reference/seedN as the reference learner leaves it: scores and predictions."""
+    path = root / "reference" / f"seed{seed}"
+    path.mkdir(parents=True)
+    (path / "scores.json").write_text(json.dumps(scores))
+    save_predictions(path, labels, probs)
     return path
 
 

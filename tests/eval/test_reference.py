@@ -4,9 +4,10 @@ import cv2
 import numpy as np
 import pytest
 
-from roar_lab.eval.reference import (FEATURE_NAMES, MISSING, false_alarm_rate, image_features,
-                                     lidar_features, path_features, threshold_at_recall,
-                                     with_history)
+from roar_lab.eval.metrics import threshold_at_recall
+from roar_lab.eval.reference import (FEATURE_NAMES, MISSING, EpisodeFeatures, ReferenceLearner,
+                                     false_alarm_rate, image_features, lidar_features,
+                                     path_features, with_history)
 
 START, END = -0.75 * np.pi, 0.75 * np.pi
 
@@ -79,3 +80,21 @@ def test_false_alarms_count_harmless_total_occlusion_frames_only():
     assert frames == 2 and rate == 0.5  # frames 0 and 1 are harmless; only frame 0 alarms
     rate, frames = false_alarm_rate(labels, scores, np.zeros(5, bool))
     assert frames == 0 and np.isnan(rate)
+
+
+def test_a_step_without_positive_training_labels_predicts_zero(caplog):
+    rng = np.random.default_rng(0)
+
+    def episode(fails: bool) -> EpisodeFeatures:
+        failure = np.zeros((30, 3), np.uint8)
+        if fails:
+            failure[-3:, 1:] = 1  # only the later steps ever see the failure coming
+        return EpisodeFeatures(rng.normal(size=(30, len(FEATURE_NAMES))), failure,
+                               np.zeros((30, 2), bool))
+
+    episodes = [episode(i % 2 == 0) for i in range(8)]
+    learner = ReferenceLearner(variant="memoryless", max_iter=5).fit(episodes)
+    scores = learner.predict(episodes[:2])
+    assert scores.shape == (60, 3) and np.all(scores[:, 0] == 0.0)
+    assert np.all((scores[:, 1:] > 0) & (scores[:, 1:] < 1))
+    assert "horizon step 0: every fitted label is 0" in caplog.text

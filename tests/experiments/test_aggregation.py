@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 import pytest
-from fabricated_runs import fabricate_run, scores
+from fabricated_runs import fabricate_reference_run, fabricate_run, scores
 
 from roar_lab.experiments import table1, table3
 from roar_lab.experiments.aggregate import best_record, summarise
@@ -64,6 +64,9 @@ def workspace_with_runs(tmp_path, models, ablations, seeds=2) -> Workspace:
                 labels, probs = predictions(seed)
                 fabricate_run(workspace.runs, model, ablation, seed,
                               scores(pr_auc, pr_auc / 2, pr_auc / 3), labels, probs)
+    for seed in range(seeds):
+        labels, probs = predictions(seed)
+        fabricate_reference_run(tmp_path, seed, scores(0.3, 0.2, 0.25), labels, probs)
     return workspace
 
 
@@ -79,9 +82,10 @@ def test_table1_from_run_folders_in_the_papers_layout(tmp_path):
                                                "table1_pr_curves.png"}
     rows = read_csv(tmp_path / "table1.csv")
     assert [row["Model"] for row in rows] == ["CNN-LSTM", "IO-ROAR", "NMFNet", "Graph Fusion",
-                                             "PAAD", "ROAR"]
-    assert [row["Modality"] for row in rows] == ["Image-Only"] * 2 + ["Multi-Modal"] * 4
-    roar = rows[-1]
+                                             "PAAD", "ROAR", "Reference (GBM)"]
+    assert [row["Modality"] for row in rows] == ["Image-Only"] * 2 + ["Multi-Modal"] * 5
+    assert float(rows[-1]["Average PR-AUC"]) == pytest.approx(0.3)  # read, not fitted again
+    roar = rows[-2]
     assert float(roar["Average PR-AUC"]) == pytest.approx(0.605)
     assert float(roar["Best PR-AUC"]) == pytest.approx(0.61) and roar["Best seed"] == "1"
     assert float(roar["Average F1"]) == pytest.approx(0.605 / 3)  # at the validation threshold

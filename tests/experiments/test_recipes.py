@@ -56,6 +56,9 @@ def test_tables_hold_numbers_from_the_runs(smoke_out):
     table1 = {row["Model"]: row for row in rows(smoke_out / "table1.csv")}
     roar_run = next(r for r in read_runs(smoke_out / "runs") if r.key == RunKey("roar", "none", 0))
     assert float(table1["ROAR"]["Average PR-AUC"]) == pytest.approx(roar_run.scores["test/pr_auc"])
+    reference = table1["Reference (GBM)"]  # fitted on the same episodes
+    assert 0.0 <= float(reference["Average PR-AUC"]) <= 1.0 and reference["Seeds"] == "1"
+    assert (smoke_out / "reference" / "seed0" / "predictions_test.npz").exists()
     table2 = {row["Model"]: row for row in rows(smoke_out / "table2.csv")}
     assert float(table2["ROAR"]["Parameters (million)"]) == pytest.approx(11.923365)
     assert float(table2["ROAR"]["Inference time (ms)"]) > 0
@@ -66,6 +69,25 @@ def test_tables_hold_numbers_from_the_runs(smoke_out):
     assert set(occlusion) == {"CNN-LSTM", "IO-ROAR", "NMFNet", "Graph Fusion", "PAAD", "ROAR"}
     rates = [float(occlusion["ROAR"][f"FA k={k}"]) for k in range(1, 7)]
     assert all(0.0 <= rate <= 1.0 for rate in rates if not np.isnan(rate))
+    assert "FA real occlusion 95% CI" in occlusion["ROAR"]
+    assert "Average PR-AUC 95% CI" in table1["ROAR"]
+    assert "validation recall of 0.6" in (smoke_out / "occlusion.md").read_text()
+    for name in ("table1", "table3", "occlusion"):
+        with np.load(smoke_out / f"{name}_bootstrap.npz") as draws:
+            assert draws.files and all(len(draws[key]) == 200 for key in draws.files)
+
+
+def test_occlusion_thresholds_give_every_model_the_same_validation_recall(smoke_out):
+    from roar_lab.eval.metrics import threshold_at_recall
+    from roar_lab.experiments.occlusion import alarm_threshold
+    from roar_lab.experiments.predictions import run_predictions
+
+    for record in (r for r in read_runs(smoke_out / "runs") if r.key.ablation == "none"):
+        threshold = alarm_threshold(record, 0.6)
+        val = run_predictions(record.path, "val")
+        positives = val.failure_probs[val.failure_labels.astype(bool)]
+        assert (positives >= threshold).mean() >= 0.6
+        assert threshold == threshold_at_recall(val.failure_labels, val.failure_probs, 0.6)
 
 
 def test_a_rerun_trains_nothing(smoke_out):

@@ -74,3 +74,11 @@ def score(labels, scores, threshold: float = 0.5) -> Scores:
     labels_flat, _ = _flat(labels, scores)
     return Scores(pr_auc=average_precision(labels, scores), f1=f1_score(labels, scores, threshold),
                   positives=int(labels_flat.sum()), pairs=labels_flat.size)
+
+
+def threshold_at_recall(labels: np.ndarray, scores: np.ndarray, recall: float) -> float:
+    """The highest threshold whose (frame, step) pairs reach at least ``recall``."""
+    positive = np.sort(np.asarray(scores, dtype=np.float64)[np.asarray(labels, dtype=bool)])[::-1]
+    if positive.size == 0:
+        raise ValueError("no positive pairs: recall is undefined")
+    return float(positive[max(int(np.ceil(recall * positive.size)) - 1, 0)])

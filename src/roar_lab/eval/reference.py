@@ -12,8 +12,6 @@ Two variants:
 
 ``false_alarm_rate`` asks what the paper's thesis asks: at the threshold that gives a detector a
 chosen recall, how many frames with both sensors occluded but no failure ahead raise an alarm.
-
-Needs scikit-learn (``pip install -e '.[experiments]'``).
 """
 
 from __future__ import annotations
@@ -21,10 +19,14 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import logging
+
 import cv2
 import numpy as np
 
-from .metrics import average_precision
+from .metrics import average_precision, threshold_at_recall
+
+log = logging.getLogger(__name__)
 
 VARIANTS = ("memoryless", "history")
 HISTORY_LAGS = (1, 3)  # changes over the last 1 and 3 frames
@@ -49,7 +51,12 @@ class EpisodeFeatures:
 
     features: np.ndarray  # (frames, FEATURE_NAMES)
     failure: np.ndarray  # (frames, horizon)
-    total_occlusion: np.ndarray  # (frames,) both occlusion labels set
+    occlusion: np.ndarray  # (frames, 2) [camera, lidar] occlusion labels
+
+    @property
+    def total_occlusion(self) -> np.ndarray:
+        """(frames,) both occlusion labels set."""
+        return self.occlusion.all(axis=1)
 
 
 def lidar_features(ranges_m: np.ndarray, start_angle_rad: float, end_angle_rad: float) -> list:
@@ -161,7 +168,7 @@ def episode_features(path: str | Path) -> EpisodeFeatures:
     """Features of every frame of one episode file (one pass, images decoded at 1/4 size)."""
     from roar_lab.data.episode import EpisodeReader
 
-    rows, failure, total = [], [], []
+    rows, failure, occlusion = [], [], []
     with EpisodeReader(path) as reader:
         for index, frame in enumerate(reader.frames(with_images=True)):
             try:
@@ -172,11 +179,11 @@ def episode_features(path: str | Path) -> EpisodeFeatures:
                 raise ValueError(f"{path}: frame {index}: {error}") from error
             rows.append(row)
             failure.append(frame.failure)
-            total.append(frame.occlusion.camera_occluded and frame.occlusion.lidar_occluded)
+            occlusion.append((frame.occlusion.camera_occluded, frame.occlusion.lidar_occluded))
     if not rows:
         raise ValueError(f"{path}: episode has no frames")
     return EpisodeFeatures(np.array(rows, dtype=np.float64), np.stack(failure).astype(np.uint8),
-                           np.array(total, dtype=bool))
+                           np.array(occlusion, dtype=bool))
 
 
 def with_history(features: np.ndarray, lags=HISTORY_LAGS) -> np.ndarray:
@@ -195,6 +202,16 @@ def design_matrix(episodes: list[EpisodeFeatures], variant: str) -> np.ndarray:
     per_episode = [e.features if variant == "memoryless" else with_history(e.features)
                    for e in episodes]
     return np.concatenate(per_episode)
+
+
+@dataclass(frozen=True)
+class _Constant:
+    """A horizon step whose training labels are all one value."""
+
+    probability: float
+
+    def predict_proba(self, inputs: np.ndarray) -> np.ndarray:
+        return np.tile([1.0 - self.probability, self.probability], (len(inputs), 1))
 
 
 @dataclass
@@ -228,8 +245,12 @@ class ReferenceLearner:
                 max_leaf_nodes=self.max_leaf_nodes, early_stopping=True, n_iter_no_change=20,
                 random_state=self.seed)
             column = labels[:, step]
-            if column.min() == column.max():
-                raise ValueError(f"horizon step {step}: the training labels are all {column[0]}")
+            if column.min() == column.max():  # nothing to learn: the label itself
+                log.warning(f"reference learner: horizon step {step}: every fitted label is "
+                            f"{column[0]} (too few failures in the training episodes); it "
+                            f"predicts {column[0]}")
+                self.models.append(_Constant(float(column[0])))
+                continue
             self.models.append(model.fit(inputs, column, X_val=held_out_inputs,
                                          y_val=held_out_labels[:, step]))
         return self
@@ -247,14 +268,6 @@ class ReferenceLearner:
         """(frames, horizon) failure probabilities, episodes concatenated in order."""
         inputs = design_matrix(episodes, self.variant)
         return np.stack([model.predict_proba(inputs)[:, 1] for model in self.models], axis=1)
-
-
-def threshold_at_recall(labels: np.ndarray, scores: np.ndarray, recall: float) -> float:
-    """The highest threshold whose (frame, step) pairs reach at least ``recall``."""
-    positive = np.sort(np.asarray(scores, dtype=np.float64)[np.asarray(labels, dtype=bool)])[::-1]
-    if positive.size == 0:
-        raise ValueError("no positive pairs: recall is undefined")
-    return float(positive[max(int(np.ceil(recall * positive.size)) - 1, 0)])
 
 
 def false_alarm_rate(labels: np.ndarray, scores: np.ndarray, total_occlusion: np.ndarray,

@@ -1,14 +1,18 @@
 """Occlusion robustness, measured: does the recurrent state keep a model quiet while the sensors
 are covered, and does it still warn when the occlusion hides a real hazard?
 
-For every model (mean over its seeds), at each run's validation-tuned threshold on the frame
-score (highest probability over the horizon):
+Every run alarms when its frame score (highest probability over the horizon) reaches the
+threshold that gives it the same recall on its validation split (`synthetic.alarm_recall` of the
+scale, over (frame, step) pairs), so that the models' false-alarm rates are compared at equal
+sensitivity. For every model (mean over its seeds, with a 95 % bootstrap interval over test
+episodes and seeds):
 - false-alarm rate on real totally occluded test frames (both labels set) with no failure in the
   horizon, and on clear test clips whose last k = 1..K frames are synthetically occluded;
 - miss rate on real totally occluded test frames with a failure in the horizon, and on clips that
   end before a failure with an obstacle close ahead (simulator truth; `obstacle_within_m`) with
   their last k frames synthetically occluded: the occlusion hides the obstacle.
-k = 0 is the same clips unoccluded: the model's rate without occlusion.
+k = 0 is the same clips unoccluded: the model's rate without occlusion. The bootstrap draws go to
+`occlusion_bootstrap.npz` for the paired claims.
 """
 
 from __future__ import annotations
@@ -19,64 +23,83 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 
+from roar_lab.atomic import atomic_output
+from roar_lab.eval.bootstrap import bootstrap_rates, draw_resamples, format_interval, interval
+from roar_lab.eval.metrics import threshold_at_recall
 from roar_lab.experiments.names import MODEL_NAMES, MODEL_ORDER
 from roar_lab.experiments.predictions import run_predictions
 from roar_lab.experiments.report import Table, save_figure, write_tables
 from roar_lab.experiments.runs import (RunRecord, ensure_runs, load_run_model, run_keys,
                                       split_episodes)
 from roar_lab.experiments.scale import SyntheticSettings
+from roar_lab.experiments.seed_tables import draws_file
 from roar_lab.experiments.synthetic import (TrunkFeatures, occlude_clips, occlusion_sweep,
                                             select_clips)
 from roar_lab.experiments.workspace import Workspace
 from roar_lab.viz.synthetic_occlusion import SyntheticOcclusion
 
+Flags = tuple[np.ndarray, np.ndarray]  # (flag per frame or clip, its test episode index)
 
-def real_rates(record: RunRecord) -> dict[str, tuple[float, int]]:
-    """(rate, frames) of false alarms and misses on the real totally occluded test frames."""
+
+def alarm_threshold(record: RunRecord, recall: float) -> float:
+    """The threshold that gives the run ``recall`` over its validation (frame, step) pairs."""
+    predictions = run_predictions(record.path, "val")
+    return threshold_at_recall(predictions.failure_labels, predictions.failure_probs, recall)
+
+
+def real_flags(record: RunRecord, threshold: float) -> dict[str, Flags]:
+    """False alarms and misses on the real totally occluded test frames, with their episodes."""
     predictions = run_predictions(record.path, "test")
-    alarms = predictions.frame_scores >= record.scores["val/best_threshold"]
+    alarms = predictions.frame_scores >= threshold
     total = predictions.occlusion_labels.astype(bool).all(axis=1)
     failing = predictions.failure_labels.astype(bool).any(axis=1)
     quiet, hazard = total & ~failing, total & failing
-    return {"false_alarm": (_rate(alarms[quiet]), int(quiet.sum())),
-            "miss": (_rate(~alarms[hazard]), int(hazard.sum()))}
-
-
-def _rate(flags: np.ndarray) -> float:
-    return float(flags.mean()) if flags.size else math.nan
+    return {"false_alarm": (alarms[quiet], predictions.episode[quiet]),
+            "miss": (~alarms[hazard], predictions.episode[hazard])}
 
 
 def run(workspace: Workspace) -> list[Path]:
     settings = workspace.scale.synthetic
     records = ensure_runs(workspace, run_keys(MODEL_ORDER, ["none"], workspace.scale.seeds))
     episodes = split_episodes(records[0])
+    index = {path: i for i, path in enumerate(episodes)}
     clear = select_clips(episodes, settings.clip_length, settings.clips, before_failure=False)
     hazard = select_clips(episodes, settings.clip_length, settings.clips, before_failure=True,
                           obstacle_within_m=settings.obstacle_within_m)
+    clip_episodes = [np.array([index[clip.episode] for clip in clips], dtype=int)
+                     for clips in (clear, hazard)]
     ks = list(range(min(settings.max_occluded, settings.clip_length) + 1))
     occlusion, features = SyntheticOcclusion(mode=settings.mode), TrunkFeatures()
     occluded = [occlude_clips(clips, ks, occlusion) for clips in (clear, hazard)]
     results = {}
     for model in MODEL_ORDER:
         per_seed = []
-        for record in (r for r in records if r.key.model == model):
-            threshold = record.scores["val/best_threshold"]
+        for record in sorted((r for r in records if r.key.model == model),
+                             key=lambda r: r.key.seed):
+            threshold = alarm_threshold(record, settings.alarm_recall)
             entry = {"run": load_run_model(record)}
             sweeps = [occlusion_sweep(entry, clips, features)["run"].max(axis=2)
                       if clips else np.full((0, len(ks)), np.nan) for clips in occluded]
-            per_seed.append({"real": real_rates(record),
-                             "false_alarm": _column_rates(sweeps[0] >= threshold),
-                             "miss": _column_rates(sweeps[1] < threshold)})
+            columns = real_flags(record, threshold)
+            for i, k in enumerate(ks):
+                columns[f"false_alarm k={k}"] = (sweeps[0][:, i] >= threshold, clip_episodes[0])
+                columns[f"miss k={k}"] = (sweeps[1][:, i] < threshold, clip_episodes[1])
+            per_seed.append(columns)
         results[model] = per_seed
-    table = robustness_table(results, ks, len(clear), len(hazard), settings)
+    resamples = {seeds: draw_resamples(len(episodes), seeds, workspace.scale.bootstrap_draws)
+                 for seeds in {len(per_seed) for per_seed in results.values()}}
+    table, draws = robustness_table(results, ks, len(clear), len(hazard), settings, resamples)
     written = write_tables(workspace.root, "occlusion", [table],
                            header=workspace.header("Occlusion robustness"))
+    with atomic_output(draws_file(workspace.root, "occlusion")) as file:
+        np.savez(file, **draws)
+    written.append(draws_file(workspace.root, "occlusion"))
     written.append(save_figure(robustness_figure(results, ks), workspace.output("occlusion.png")))
     return written
 
 
-def _column_rates(flags: np.ndarray) -> np.ndarray:
-    return flags.mean(axis=0) if len(flags) else np.full(flags.shape[1], np.nan)
+def _rate(flags: np.ndarray) -> float:
+    return float(np.mean(flags)) if np.size(flags) else math.nan
 
 
 def _mean(values) -> float:
@@ -84,40 +107,60 @@ def _mean(values) -> float:
     return float(np.nanmean(values)) if np.isfinite(values).any() else math.nan
 
 
+def mean_rate(per_seed: list[dict[str, Flags]], key: str) -> float:
+    return _mean([_rate(seed[key][0]) for seed in per_seed])
+
+
+# table column -> the per-seed flags it averages
+def _columns(ks: list[int]) -> dict[str, str]:
+    columns = {"FA real occlusion": "false_alarm"}
+    columns.update({f"FA k={k}": f"false_alarm k={k}" for k in ks})
+    columns["Miss real occlusion"] = "miss"
+    columns.update({f"Miss k={k}": f"miss k={k}" for k in ks})
+    return columns
+
+
 def robustness_table(results: dict, ks: list[int], clear_clips: int, hazard_clips: int,
-                     settings: SyntheticSettings) -> Table:
-    columns = ["Model", "Seeds", "FA real occlusion", "FA real frames"]
-    columns += [f"FA k={k}" for k in ks] + ["Miss real occlusion", "Miss real frames"]
-    columns += [f"Miss k={k}" for k in ks]
+                     settings: SyntheticSettings, resamples: dict) -> tuple[Table, dict]:
+    """The table, and the bootstrap draws of each (model, column)."""
+    columns = _columns(ks)
+    names = ["Model", "Seeds", "FA real frames", "Miss real frames"]
+    for column in columns:
+        names += [column, f"{column} 95% CI"]
     table = Table("Occlusion robustness: false-alarm (FA) and miss rates under total occlusion",
-                  columns)
+                  names)
     obstacle = ("" if settings.obstacle_within_m is None else
                 f"with an obstacle within {settings.obstacle_within_m:g} m ahead where the "
                 f"episodes carry ground truth")
+    draws = {}
     for model, per_seed in results.items():
-        real_fa = [seed["real"]["false_alarm"] for seed in per_seed]
-        real_miss = [seed["real"]["miss"] for seed in per_seed]
-        table.add(MODEL_NAMES[model], len(per_seed), _mean([r for r, _ in real_fa]),
-                  real_fa[0][1] if real_fa else 0,
-                  *[_mean([seed["false_alarm"][i] for seed in per_seed]) for i in range(len(ks))],
-                  _mean([r for r, _ in real_miss]), real_miss[0][1] if real_miss else 0,
-                  *[_mean([seed["miss"][i] for seed in per_seed]) for i in range(len(ks))])
+        row = [MODEL_NAMES[model], len(per_seed),
+               int(np.size(per_seed[0]["false_alarm"][0])) if per_seed else 0,
+               int(np.size(per_seed[0]["miss"][0])) if per_seed else 0]
+        for column, key in columns.items():
+            values = bootstrap_rates([seed[key][0] for seed in per_seed],
+                                     [seed[key][1] for seed in per_seed],
+                                     resamples[len(per_seed)]) if per_seed else np.array([])
+            draws[f"{MODEL_NAMES[model]}|{column}"] = values
+            row += [mean_rate(per_seed, key), format_interval(*interval(values))]
+        table.add(*row)
     table.notes.append(
-        f"Rates at each run's validation-tuned threshold on the frame score (highest probability "
-        f"over the horizon), mean over seeds. Real: test frames with both occlusion labels, "
-        f"without (FA) or with (miss) a failure in the horizon. k: the last k frames of "
-        f"{clear_clips} clear clips (FA) and of {hazard_clips} clips ending before a failure "
-        f"{obstacle} (miss) occluded on both sensors ({settings.mode} images, LiDAR under 0.3 m); "
-        f"k=0 = unoccluded.")
-    return table
+        f"Rates at the threshold that gives each run a validation recall of "
+        f"{settings.alarm_recall:g} over (frame, step) pairs, on the frame score (highest "
+        f"probability over the horizon); mean over seeds, 95% CI by bootstrap over test episodes "
+        f"and seeds. Real: test frames with both occlusion labels, without (FA) or with (miss) a "
+        f"failure in the horizon. k: the last k frames of {clear_clips} clear clips (FA) and of "
+        f"{hazard_clips} clips ending before a failure {obstacle} (miss) occluded on both "
+        f"sensors ({settings.mode} images, LiDAR under 0.3 m); k=0 = unoccluded.")
+    return table, draws
 
 
 def robustness_figure(results: dict, ks: list[int]):
     figure, (false_alarms, misses) = plt.subplots(1, 2, figsize=(10, 4))
     for model, per_seed in results.items():
-        real_fa = _mean([seed["real"]["false_alarm"][0] for seed in per_seed])
-        fa = [_mean([seed["false_alarm"][i] for seed in per_seed]) for i in range(len(ks))]
-        miss = [_mean([seed["miss"][i] for seed in per_seed]) for i in range(len(ks))]
+        real_fa = mean_rate(per_seed, "false_alarm")
+        fa = [mean_rate(per_seed, f"false_alarm k={k}") for k in ks]
+        miss = [mean_rate(per_seed, f"miss k={k}") for k in ks]
         false_alarms.plot(ks, fa, marker="o", label=f"{MODEL_NAMES[model]} (real: {real_fa:.2f})")
         misses.plot(ks, miss, marker="o", label=MODEL_NAMES[model])
     false_alarms.set(title="false alarms on clear clips", xlabel="occluded final frames k",

@@ -39,17 +39,25 @@ def cache_path(run: Path, split: str, reset_state: bool) -> Path:
 
 
 def run_predictions(run: Path, split: str = "test", reset_state: bool = False) -> SplitPredictions:
-    """Predictions of the run's best checkpoint on `split` (cached in the run folder)."""
-    checkpoint = resolve_checkpoint(run)
+    """Predictions of the run's best checkpoint on `split` (cached in the run folder). A run
+    without checkpoints (the reference learner's) has only its stored predictions."""
     path = cache_path(run, split, reset_state)
-    if path.exists() and path.stat().st_mtime >= checkpoint.stat().st_mtime:
+    has_checkpoint = (run / "checkpoints").is_dir()
+    checkpoint = resolve_checkpoint(run) if has_checkpoint else None
+    if path.exists() and (checkpoint is None or path.stat().st_mtime >= checkpoint.stat().st_mtime):
         with np.load(path) as stored:
             return SplitPredictions(**{key: stored[key] for key in stored.files if key != "episode_paths"},
                                     episode_paths=[str(p) for p in stored["episode_paths"]])
+    if checkpoint is None:
+        raise FileNotFoundError(f"{run}: no checkpoints/ and no {path.name}")
     predictions = compute_predictions(checkpoint, split, reset_state)
+    save_predictions(predictions, path)
+    return predictions
+
+
+def save_predictions(predictions: SplitPredictions, path: Path) -> None:
     with atomic_output(path) as file:
         np.savez(file, **{**vars(predictions), "episode_paths": np.array(predictions.episode_paths)})
-    return predictions
 
 
 def compute_predictions(checkpoint: Path, split: str, reset_state: bool) -> SplitPredictions:

@@ -1,10 +1,13 @@
-"""Table I: every model x seeds (a Hydra multirun per model), mean and best-seed scores, PR curves."""
+"""Table I: every model x seeds (a Hydra multirun per model), mean and best-seed scores with
+intervals, PR curves; and the reference learner's row on the same episodes."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
 from roar_lab.experiments.names import MODEL_NAMES, MODEL_ORDER, modality
+from roar_lab.experiments.reference_runs import NAME as REFERENCE_NAME
+from roar_lab.experiments.reference_runs import ensure_reference_runs
 from roar_lab.experiments.report import write_tables
 from roar_lab.experiments.runs import ensure_runs, run_keys
 from roar_lab.experiments.seed_tables import (best_runs, draws_file, group_from_runs,
@@ -14,15 +17,22 @@ from roar_lab.experiments.workspace import Workspace
 
 def run(workspace: Workspace) -> list[Path]:
     records = ensure_runs(workspace, run_keys(MODEL_ORDER, ["none"], workspace.scale.seeds))
-    groups = [(model, [r for r in records if r.key.model == model]) for model in MODEL_ORDER]
+    named = [(MODEL_NAMES[model], [r for r in records if r.key.model == model])
+             for model in MODEL_ORDER]
+    named.append((REFERENCE_NAME, ensure_reference_runs(
+        workspace, [r for r in records if r.key.model == MODEL_ORDER[-1]])))
+    modalities = [modality(model) for model in MODEL_ORDER] + ["Multi-Modal"]
     table = seed_table("Table I: performance of the anomaly detection methods",
-                       [group_from_runs([MODEL_NAMES[model], modality(model)], runs)
-                        for model, runs in groups],
+                       [group_from_runs([name, kind], runs)
+                        for (name, runs), kind in zip(named, modalities)],
                        ["Model", "Modality"], workspace.scale.bootstrap_draws,
                        draws_file(workspace.root, "table1"))
+    table.notes.append(f"{REFERENCE_NAME}: gradient-boosted trees per horizon step on hand-made "
+                       f"LiDAR, path and image features and their changes over the last 1 and 3 "
+                       f"frames (roar_lab.eval.reference), fitted on the same training episodes "
+                       f"per seed; a yardstick for what the data holds.")
     written = write_tables(workspace.root, "table1", [table], header=workspace.header("Table I"))
     written.append(draws_file(workspace.root, "table1"))
-    named = [(MODEL_NAMES[model], runs) for model, runs in groups]
     written.append(pr_curve_figure("Table I: test PR curves (best seed)", best_runs(named),
                                    workspace.output("table1_pr_curves.png")))
     return written

@@ -1,0 +1,88 @@
+"""Table I's `Reference (GBM)` row: the reference learner on the networks' own episodes.
+
+For each seed s the reference learner (`roar_lab.eval.reference`, the history variant: trees on
+hand-made sensor features and their changes over the last 1 and 3 frames) is fitted on the
+training episodes of the networks' runs of seed s (the same validation episodes held out), its
+F1 threshold tuned on those validation episodes, and it is scored on the test split.
+`WORK/reference/seedS/` holds `scores.json` (the networks' score names) and its validation and
+test predictions in the networks' format, so the tables read it like a run; a finished seed is
+not fitted again.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+from pathlib import Path
+
+import numpy as np
+
+from roar_lab.atomic import write_json_atomic
+from roar_lab.data.windows import read_episode_info, split_validation
+from roar_lab.eval.metrics import average_precision, best_f1_threshold, f1_score
+from roar_lab.eval.reference import EpisodeFeatures, ReferenceLearner, episode_features
+from roar_lab.experiments.predictions import SplitPredictions, cache_path, save_predictions
+from roar_lab.experiments.runs import RunKey, RunRecord, run_config, split_episodes
+from roar_lab.experiments.workspace import Workspace
+
+log = logging.getLogger(__name__)
+NAME = "Reference (GBM)"
+MODEL_KEY = "reference_gbm"
+
+
+def reference_dir(workspace: Workspace, seed: int) -> Path:
+    return workspace.root / "reference" / f"seed{seed}"
+
+
+def ensure_reference_runs(workspace: Workspace, network_runs: list[RunRecord]) -> list[RunRecord]:
+    """One reference run per seed of ``network_runs`` (fitted where not finished), seed order."""
+    by_seed = {record.key.seed: record for record in network_runs}
+    features: dict[Path, EpisodeFeatures] = {}
+    records = []
+    for seed, network in sorted(by_seed.items()):
+        folder = reference_dir(workspace, seed)
+        if not (folder / "scores.json").exists():
+            fit_reference_run(network, seed, folder, features)
+        records.append(RunRecord(RunKey(MODEL_KEY, "none", seed), folder,
+                                 json.loads((folder / "scores.json").read_text())))
+    return records
+
+
+def fit_reference_run(network: RunRecord, seed: int, folder: Path,
+                      features: dict[Path, EpisodeFeatures]) -> None:
+    """Fit on ``network``'s training episodes; write its predictions and scores to ``folder``."""
+    cfg = run_config(network)
+    train_infos = [read_episode_info(path) for path in split_episodes(network, "train")]
+    train, val = split_validation(train_infos, float(cfg.data.val_fraction), seed)
+    splits = {"train": [info.path for info in train], "val": [info.path for info in val],
+              "test": split_episodes(network, "test")}
+    for path in (path for paths in splits.values() for path in paths if path not in features):
+        features[path] = episode_features(path)
+    learner = ReferenceLearner(variant="history", seed=seed)
+    learner.fit([features[path] for path in splits["train"]])
+    predictions = {split: _predict(learner, splits[split], features) for split in ("val", "test")}
+    for split, prediction in predictions.items():
+        save_predictions(prediction, cache_path(folder, split, reset_state=False))
+    val, test = predictions["val"], predictions["test"]
+    threshold, best_f1 = best_f1_threshold(val.failure_labels, val.failure_probs)
+    write_json_atomic(folder / "scores.json", {
+        "val/pr_auc": average_precision(val.failure_labels, val.failure_probs),
+        "val/best_f1": best_f1, "val/best_threshold": threshold,
+        "test/pr_auc": average_precision(test.failure_labels, test.failure_probs),
+        "test/f1": f1_score(test.failure_labels, test.failure_probs, 0.5),
+        "test/f1_at_val_threshold": f1_score(test.failure_labels, test.failure_probs, threshold),
+        "test/positive_rate": float(np.mean(test.failure_labels))})
+    log.info(f"== {NAME} seed {seed}: test PR-AUC "
+             f"{average_precision(test.failure_labels, test.failure_probs):.3f}")
+
+
+def _predict(learner: ReferenceLearner, paths: list[Path],
+             features: dict[Path, EpisodeFeatures]) -> SplitPredictions:
+    episodes = [features[path] for path in paths]
+    return SplitPredictions(
+        failure_probs=learner.predict(episodes).astype(np.float32),
+        failure_labels=np.concatenate([e.failure for e in episodes]),
+        occlusion_labels=np.concatenate([e.occlusion for e in episodes]).astype(np.float32),
+        episode=np.concatenate([np.full(len(e.failure), i) for i, e in enumerate(episodes)]),
+        frame=np.concatenate([np.arange(len(e.failure)) for e in episodes]),
+        episode_paths=[str(path) for path in paths])
