@@ -2,8 +2,10 @@
 
 Simulates the `demo` preset as ROS 1 bags, converts and labels them, pretrains the camera trunk on
 the simulator's visual-navigation ground truth, trains ROAR and PAAD (sharing that trunk, so one
-feature cache serves both), and prints their test PR-AUC and F1 side by side. Every stage is the
-project's own command, run as a user would; a re-run skips what is finished.
+feature cache serves both), fits the reference learner (gradient-boosted trees on hand-made sensor
+features, `roar_lab.eval.reference`) on the same training episodes, and prints their test PR-AUC
+and F1 side by side. Every stage is the project's own command, run as a user would; a re-run
+skips what is finished.
 """
 
 from __future__ import annotations
@@ -14,6 +16,8 @@ import sys
 import time
 from pathlib import Path
 
+from roar_lab.experiments.reference_runs import fit_reference_run
+from roar_lab.experiments.runs import read_run
 from roar_lab.experiments.workspace import DataPaths, prepare_data, run_stage
 from roar_lab.logs import add_logging_flags, configure_from_args
 
@@ -43,6 +47,10 @@ def main(argv: list[str] | None = None) -> int:
                       f"experiment={args.experiment}", f"seed={args.seed}",
                       f"data.root={episodes}", f"camera_trunk={trunk}", f"hydra.run.dir={run_dir}")
         scores[model] = json.loads((run_dir / "scores.json").read_text())
+    reference = out / "runs" / "reference_gbm"
+    if not (reference / "scores.json").exists():
+        fit_reference_run(read_run(out / "runs" / MODELS[0]), args.seed, reference, {})
+    scores["GBM"] = json.loads((reference / "scores.json").read_text())
     print_table(scores, time.perf_counter() - started)
     return 0
 

@@ -16,7 +16,7 @@ def test_demo_chain_on_the_tiny_preset(tmp_path):
                             capture_output=True, text=True, env=env, timeout=900)
     assert result.returncode == 0, result.stderr[-3000:]
     table = result.stdout.split("test split")[-1]
-    assert "roar" in table and "paad" in table and "PR-AUC" in table
+    assert "roar" in table and "paad" in table and "GBM" in table and "PR-AUC" in table
     demo = tmp_path / "demo"
     assert (demo / "runs" / "roar" / "scores.json").exists()
     assert len(list((demo / "episodes" / ".feature_cache").iterdir())) == 1  # one shared trunk
