@@ -1,5 +1,7 @@
 """The reference learner's pieces: features, history, thresholds and false alarms."""
 
+import logging
+
 import cv2
 import numpy as np
 import pytest
@@ -93,7 +95,12 @@ def test_a_step_without_positive_training_labels_predicts_zero(caplog):
                                np.zeros((30, 2), bool))
 
     episodes = [episode(i % 2 == 0) for i in range(8)]
-    learner = ReferenceLearner(variant="memoryless", max_iter=5).fit(episodes)
+    logger = logging.getLogger("roar_lab.eval.reference")  # whatever the package's propagation
+    logger.addHandler(caplog.handler)
+    try:
+        learner = ReferenceLearner(variant="memoryless", max_iter=5).fit(episodes)
+    finally:
+        logger.removeHandler(caplog.handler)
     scores = learner.predict(episodes[:2])
     assert scores.shape == (60, 3) and np.all(scores[:, 0] == 0.0)
     assert np.all((scores[:, 1:] > 0) & (scores[:, 1:] < 1))

@@ -16,10 +16,9 @@ chosen recall, how many frames with both sensors occluded but no failure ahead r
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass, field
 from pathlib import Path
-
-import logging
 
 import cv2
 import numpy as np

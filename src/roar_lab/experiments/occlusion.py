@@ -111,8 +111,8 @@ def mean_rate(per_seed: list[dict[str, Flags]], key: str) -> float:
     return _mean([_rate(seed[key][0]) for seed in per_seed])
 
 
-# table column -> the per-seed flags it averages
 def _columns(ks: list[int]) -> dict[str, str]:
+    """Table column -> the key of the per-seed flags it averages."""
     columns = {"FA real occlusion": "false_alarm"}
     columns.update({f"FA k={k}": f"false_alarm k={k}" for k in ks})
     columns["Miss real occlusion"] = "miss"
