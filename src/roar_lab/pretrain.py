@@ -4,7 +4,9 @@ Pretrains the camera trunk on the visual-navigation task (PAAD reference): regre
 relative to the row and its distance ratio (lateral position) from one image, with the reference's
 VisionNavNet (ResNet-18 trunk, 3x3 conv 512->64, fc 1280->64, dropout 0.5, fc 64->2). The labels are
 the simulator's ground truth (`/truth` channel of training episodes). The output is a
-`{'state_dict': ...}` file that every model loads as `camera_trunk=trunk.pt`.
+`{'state_dict': ...}` file that every model loads as `camera_trunk=trunk.pt`, and beside it
+`trunk.json`: the steps, the final training loss and the held-out R² of both targets on up to
+`--eval-frames` test-split frames (evenly spread), which the command also prints.
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ import numpy as np
 import torch
 
 from roar_lab.argtypes import non_negative_int, positive_float, positive_int
+from roar_lab.atomic import write_json_atomic
 from roar_lab.data.episode import EpisodeReader, list_episodes
 from roar_lab.data.preprocess import PreprocessConfig, decode_rgb, normalise_image
 from roar_lab.engine import Module, Trainer, seed_everything
@@ -49,13 +52,16 @@ class TruthFrames(torch.utils.data.Dataset):
         return len(self.index)
 
     def __getitem__(self, item: int):
-        episode, frame, target = self.index[item]
+        target = self.index[item][2]
+        standardised = ((target - self.target_mean) / self.target_std).astype(np.float32)
+        return self.image(item), torch.from_numpy(standardised)
+
+    def image(self, item: int) -> torch.Tensor:
+        episode, frame, _ = self.index[item]
         if episode not in self._readers:
             self._readers[episode] = EpisodeReader(self.paths[episode])
         jpeg = self._readers[episode].frame(frame).jpeg
-        standardised = ((target - self.target_mean) / self.target_std).astype(np.float32)
-        return (torch.from_numpy(normalise_image(decode_rgb(jpeg, self.config))),
-                torch.from_numpy(standardised))
+        return torch.from_numpy(normalise_image(decode_rgb(jpeg, self.config)))
 
     def __getstate__(self) -> dict:
         return {**self.__dict__, "_readers": {}}
@@ -87,21 +93,52 @@ class TruthData(DataModule):
                                            num_workers=self.workers, drop_last=True)
 
 
+def heldout_r2(net: VisNavNet, test: TruthFrames, train: TruthFrames, frames: int
+               ) -> dict[str, float]:
+    """R² of each target on up to `frames` evenly spread frames of `test` (the net's
+    standardised outputs mapped back with the training targets' mean and spread)."""
+    picks = np.unique(np.linspace(0, len(test) - 1, min(frames, len(test))).round().astype(int))
+    predicted, actual = [], []
+    net.eval()
+    with torch.no_grad():
+        for start in range(0, len(picks), 32):
+            chunk = picks[start:start + 32]
+            outputs = net(torch.stack([test.image(int(i)) for i in chunk])).numpy()
+            predicted.append(outputs * train.target_std + train.target_mean)
+            actual.append(np.stack([test.index[int(i)][2] for i in chunk]))
+    predicted, actual = np.concatenate(predicted), np.concatenate(actual)
+    residual = ((predicted - actual) ** 2).sum(axis=0)
+    spread = ((actual - actual.mean(axis=0)) ** 2).sum(axis=0)
+    return {name: float(1.0 - residual[i] / spread[i]) if spread[i] > 0 else float("nan")
+            for i, name in enumerate(TARGETS)} | {"frames": int(len(picks))}
+
+
+def split_paths(episodes: Path, split: str) -> list[Path]:
+    paths = []
+    for path in list_episodes(episodes):
+        with EpisodeReader(path) as reader:
+            if reader.metadata.split == split:
+                paths.append(path)
+    return paths
+
+
 def pretrain(episodes: Path, out: Path, steps: int, batch_size: int, lr: float, seed: int,
-             workers: int = 0) -> float:
-    """Train for `steps` optimiser steps; writes the trunk file, returns the mean training loss
-    (mean squared error of the standardised targets: 1.0 is what predicting the mean scores).
+             workers: int = 0, eval_frames: int = 300) -> dict:
+    """Train for `steps` optimiser steps; writes the trunk file and its `.json` summary (returned):
+    the final training loss (mean squared error of the standardised targets: 1.0 is what
+    predicting the mean scores) and the held-out R² (``heldout_r2``; None when not measured).
 
     With `steps=0` it writes the seeded initial weights: a fixed random trunk that several models
     can share (and so share one feature cache).
     """
     seed_everything(seed)
     task = VisNavTask(lr)
+    summary = {"steps": steps, "train_loss": None, "heldout_r2": None}
     if steps == 0:
         write_atomic(serialize({"state_dict": task.net.state_dict()}), out)
-        return float("nan")
-    paths = [p for p in list_episodes(episodes) if EpisodeReader(p).metadata.split == "train"]
-    dataset = TruthFrames(paths, PreprocessConfig())
+        write_json_atomic(out.with_suffix(".json"), summary)
+        return summary
+    dataset = TruthFrames(split_paths(episodes, "train"), PreprocessConfig())
     if len(dataset) < batch_size:
         raise ValueError(f"{episodes}: {len(dataset)} training frames with ground truth; the "
                          f"visual-navigation labels come from the simulator's /truth channel")
@@ -109,7 +146,24 @@ def pretrain(episodes: Path, out: Path, steps: int, batch_size: int, lr: float, 
                       seed=seed, log_every_n_steps=10, enable_progress_bar=True)
     trainer.fit(task, TruthData(dataset, batch_size, workers))
     write_atomic(serialize({"state_dict": task.net.state_dict()}), out)
-    return float(trainer.callback_metrics.get("train/loss", float("nan")))
+    summary["train_loss"] = float(trainer.callback_metrics.get("train/loss", float("nan")))
+    test = TruthFrames(split_paths(episodes, "test"), PreprocessConfig())
+    if eval_frames and len(test):
+        summary["heldout_r2"] = heldout_r2(task.net, test, dataset, eval_frames)
+    write_json_atomic(out.with_suffix(".json"), summary)
+    return summary
+
+
+def describe(summary: dict) -> str:
+    """One line: steps, training loss and held-out R² of a trunk summary."""
+    if not summary["steps"]:
+        return "a seeded random trunk (not trained)"
+    r2 = summary["heldout_r2"]
+    measured = (f"held-out R² heading {r2['heading_rad']:.3f}, distance ratio "
+                f"{r2['distance_ratio']:.3f} ({r2['frames']} test frames)") if r2 \
+        else "held-out R² not measured (no test frames with ground truth)"
+    return (f"{summary['steps']} steps, training loss {summary['train_loss']:.3f} (standardised "
+            f"MSE, 1 = predicting the mean); {measured}")
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -121,11 +175,12 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--lr", type=positive_float, default=0.0005)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--workers", type=non_negative_int, default=0)
+    parser.add_argument("--eval-frames", type=non_negative_int, default=300,
+                        help="test-split frames the held-out R² is measured on (0: none)")
     args = parser.parse_args(argv)
-    loss = pretrain(args.episodes, args.out, args.steps, args.batch_size, args.lr, args.seed,
-                    args.workers)
-    print(f"visual-navigation training loss (standardised MSE, 1 = predicting the mean) over "
-          f"{args.steps} steps: {loss:.3f}; trunk written to {args.out}")
+    summary = pretrain(args.episodes, args.out, args.steps, args.batch_size, args.lr, args.seed,
+                       args.workers, args.eval_frames)
+    print(f"visual-navigation pretraining: {describe(summary)}; trunk written to {args.out}")
 
 
 if __name__ == "__main__":

@@ -1,5 +1,6 @@
 """The README's main job, end to end on the `tiny` preset with a minute-long training."""
 
+import json
 import os
 import subprocess
 import sys
@@ -20,6 +21,10 @@ def test_demo_chain_on_the_tiny_preset(tmp_path):
     demo = tmp_path / "demo"
     assert (demo / "runs" / "roar" / "scores.json").exists()
     assert len(list((demo / "episodes" / ".feature_cache").iterdir())) == 1  # one shared trunk
+    assert "held-out R² heading" in result.stdout  # pretrain measures its trunk on test frames
+    summary = json.loads((demo / "trunk.json").read_text())
+    assert summary["steps"] == 1 and summary["heldout_r2"]["frames"] > 0
+    assert {"heading_rad", "distance_ratio"} <= set(summary["heldout_r2"])
     trunk = CameraTrunk(str(demo / "trunk.pt"))
     assert trunk(torch.zeros(1, 3, 240, 320)).shape == (1, 64, 4, 5)
     rerun = subprocess.run([sys.executable, "-m", "roar_lab.demo", "--out", str(demo),

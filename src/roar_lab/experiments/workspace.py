@@ -6,6 +6,7 @@ stages); finished stages are skipped on a re-run.
 
 from __future__ import annotations
 
+import json
 import logging
 import subprocess
 import sys
@@ -15,6 +16,7 @@ from pathlib import Path
 
 from roar_lab.experiments.machine import machine_description
 from roar_lab.experiments.scale import Scale
+from roar_lab.pretrain import describe
 
 log = logging.getLogger(__name__)
 
@@ -77,6 +79,13 @@ class Workspace:
         self.root.mkdir(parents=True, exist_ok=True)
         return self.root / name
 
+    def trunk_description(self) -> str:
+        """What pretraining made of the shared camera trunk (its `trunk.json`)."""
+        summary = self.data.trunk.with_suffix(".json")
+        if not summary.exists():
+            return f"pretrained for {self.scale.pretrain_steps} steps (no summary found)"
+        return describe(json.loads(summary.read_text()))
+
     def header(self, title: str) -> str:
         """Markdown lines that say what produced a result file: scale, data, machine, date."""
         scale = self.scale
@@ -84,8 +93,8 @@ class Workspace:
             f"# {title} ({scale.name} scale)", "",
             f"- Scale `{scale.name}` (conf/scale/{scale.name}.yaml): simulator preset "
             f"`{scale.simulator_preset}` (seed {scale.simulator_seed}), {scale.seeds} seed(s), "
-            f"training overrides `{' '.join(scale.train_overrides)}`, camera trunk pretrained for "
-            f"{scale.pretrain_steps} steps.",
+            f"training overrides `{' '.join(scale.train_overrides)}`, camera trunk: "
+            f"{self.trunk_description()}.",
             *([f"- Command: `{self.command}`."] if self.command else []),
             f"- Machine: {machine_description()}.",
             f"- Written {time.strftime('%Y-%m-%d %H:%M %Z')} into `{self.root}`.", ""])
