@@ -93,10 +93,9 @@ class TruthData(DataModule):
                                            num_workers=self.workers, drop_last=True)
 
 
-def heldout_r2(net: VisNavNet, test: TruthFrames, train: TruthFrames, frames: int
-               ) -> dict[str, float]:
-    """R² of each target on up to `frames` evenly spread frames of `test` (the net's
-    standardised outputs mapped back with the training targets' mean and spread)."""
+def heldout_r2(net: VisNavNet, test: TruthFrames, train: TruthFrames, frames: int) -> dict:
+    """R² of each target (and "frames", how many) on up to `frames` evenly spread frames of
+    `test`, the net's standardised outputs mapped back with the training targets' statistics."""
     picks = np.unique(np.linspace(0, len(test) - 1, min(frames, len(test))).round().astype(int))
     predicted, actual = [], []
     net.eval()
