@@ -23,16 +23,14 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 
-from roar_lab.atomic import atomic_output
 from roar_lab.eval.bootstrap import bootstrap_rates, draw_resamples, format_interval, interval
 from roar_lab.eval.metrics import threshold_at_recall
 from roar_lab.experiments.names import MODEL_NAMES, MODEL_ORDER
 from roar_lab.experiments.predictions import run_predictions
-from roar_lab.experiments.report import Table, save_figure, write_tables
+from roar_lab.experiments.report import Table, save_draws, save_figure, write_tables
 from roar_lab.experiments.runs import (RunRecord, ensure_runs, load_run_model, run_keys,
                                       split_episodes)
 from roar_lab.experiments.scale import SyntheticSettings
-from roar_lab.experiments.seed_tables import draws_file
 from roar_lab.experiments.synthetic import (TrunkFeatures, occlude_clips, occlusion_sweep,
                                             select_clips)
 from roar_lab.experiments.workspace import Workspace
@@ -91,9 +89,7 @@ def run(workspace: Workspace) -> list[Path]:
     table, draws = robustness_table(results, ks, len(clear), len(hazard), settings, resamples)
     written = write_tables(workspace.root, "occlusion", [table],
                            header=workspace.header("Occlusion robustness"))
-    with atomic_output(draws_file(workspace.root, "occlusion")) as file:
-        np.savez(file, **draws)
-    written.append(draws_file(workspace.root, "occlusion"))
+    written.append(save_draws(workspace.root, "occlusion", draws))
     written.append(save_figure(robustness_figure(results, ks), workspace.output("occlusion.png")))
     return written
 

@@ -18,11 +18,12 @@ from pathlib import Path
 import numpy as np
 
 from roar_lab.atomic import write_json_atomic
+from roar_lab.data.episode import list_episodes
 from roar_lab.data.windows import read_episode_info, split_validation
 from roar_lab.eval.metrics import average_precision, best_f1_threshold, f1_score
 from roar_lab.eval.reference import EpisodeFeatures, ReferenceLearner, episode_features
 from roar_lab.experiments.predictions import SplitPredictions, cache_path, save_predictions
-from roar_lab.experiments.runs import RunKey, RunRecord, run_config, split_episodes
+from roar_lab.experiments.runs import RunKey, RunRecord, run_config
 from roar_lab.experiments.workspace import Workspace
 
 log = logging.getLogger(__name__)
@@ -52,10 +53,11 @@ def fit_reference_run(network: RunRecord, seed: int, folder: Path,
                       features: dict[Path, EpisodeFeatures]) -> None:
     """Fit on ``network``'s training episodes; write its predictions and scores to ``folder``."""
     cfg = run_config(network)
-    train_infos = [read_episode_info(path) for path in split_episodes(network, "train")]
-    train, val = split_validation(train_infos, float(cfg.data.val_fraction), seed)
+    infos = [read_episode_info(path) for path in list_episodes(cfg.data.root)]
+    train, val = split_validation([info for info in infos if info.split == "train"],
+                                  float(cfg.data.val_fraction), seed)
     splits = {"train": [info.path for info in train], "val": [info.path for info in val],
-              "test": split_episodes(network, "test")}
+              "test": [info.path for info in infos if info.split == "test"]}
     for path in (path for paths in splits.values() for path in paths if path not in features):
         features[path] = episode_features(path)
     learner = ReferenceLearner(variant="history", seed=seed)
@@ -65,15 +67,15 @@ def fit_reference_run(network: RunRecord, seed: int, folder: Path,
         save_predictions(prediction, cache_path(folder, split, reset_state=False))
     val, test = predictions["val"], predictions["test"]
     threshold, best_f1 = best_f1_threshold(val.failure_labels, val.failure_probs)
+    test_pr_auc = average_precision(test.failure_labels, test.failure_probs)
     write_json_atomic(folder / "scores.json", {
         "val/pr_auc": average_precision(val.failure_labels, val.failure_probs),
         "val/best_f1": best_f1, "val/best_threshold": threshold,
-        "test/pr_auc": average_precision(test.failure_labels, test.failure_probs),
+        "test/pr_auc": test_pr_auc,
         "test/f1": f1_score(test.failure_labels, test.failure_probs, 0.5),
         "test/f1_at_val_threshold": f1_score(test.failure_labels, test.failure_probs, threshold),
         "test/positive_rate": float(np.mean(test.failure_labels))})
-    log.info(f"== {NAME} seed {seed}: test PR-AUC "
-             f"{average_precision(test.failure_labels, test.failure_probs):.3f}")
+    log.info(f"== {NAME} seed {seed}: test PR-AUC {test_pr_auc:.3f}")
 
 
 def _predict(learner: ReferenceLearner, paths: list[Path],

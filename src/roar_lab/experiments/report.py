@@ -15,6 +15,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
 
 from roar_lab.atomic import atomic_output, write_text_atomic  # noqa: E402
 
@@ -66,6 +67,27 @@ def write_tables(out: Path, name: str, tables: list[Table], header: str = "") ->
         written.append(out / f"{name}{suffix}.csv")
         write_text_atomic(written[-1], table.csv())
     return written
+
+
+def draws_file(root: Path, name: str) -> Path:
+    """`ROOT/NAME_bootstrap.npz`: a table's bootstrap draws, by "row|column"."""
+    return root / f"{name}_bootstrap.npz"
+
+
+def save_draws(root: Path, name: str, draws: dict[str, np.ndarray]) -> Path:
+    path = draws_file(root, name)
+    with atomic_output(path) as file:
+        np.savez(file, **draws)
+    return path
+
+
+def read_draws(root: Path, name: str) -> dict[str, np.ndarray]:
+    """A table's bootstrap draws; empty when the table saved none."""
+    path = draws_file(root, name)
+    if not path.exists():
+        return {}
+    with np.load(path) as stored:
+        return {key: stored[key] for key in stored.files}
 
 
 def save_figure(figure, path: Path) -> Path:

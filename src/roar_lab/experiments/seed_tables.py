@@ -3,8 +3,8 @@
 Columns: the mean over seeds of the test PR-AUC, of the F1 at each run's validation-tuned
 threshold (the main F1) and of the F1 at 0.5 (the paper's column), each with its 95 % bootstrap
 interval over test episodes and seeds (`roar_lab.eval.bootstrap`), then the best seed's (paper)
-and the spread over seeds. The bootstrap draws of every row go to `NAME_bootstrap.npz`, so that
-the claims compare rows draw by draw, paired by episode and seed.
+and the spread over seeds. The recipes save every row's bootstrap draws (`NAME_bootstrap.npz`), so
+that the claims compare rows draw by draw, paired by episode and seed.
 """
 
 from __future__ import annotations
@@ -16,7 +16,6 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 
-from roar_lab.atomic import atomic_output
 from roar_lab.eval.bootstrap import (RunScores, Statistic, bootstrap, draw_resamples,
                                      format_interval, interval)
 from roar_lab.eval.metrics import average_precision, f1_score, precision_recall_curve
@@ -26,7 +25,7 @@ from roar_lab.experiments.report import Table, save_figure
 from roar_lab.experiments.runs import RunRecord
 
 METRICS = ("test/pr_auc", "test/f1", "test/f1_at_val_threshold", "test/positive_rate")
-# column -> (the runs' score it averages, the statistic its interval bootstraps)
+# column -> the runs' score it averages (its interval bootstraps the same score: `_statistics`)
 MEANS = {"Average PR-AUC": "test/pr_auc", "Average F1": "test/f1_at_val_threshold",
          "Average F1 @ 0.5": "test/f1"}
 SUMMARY_COLUMNS = [column for mean in MEANS for column in (mean, f"{mean} 95% CI")] + [
@@ -56,19 +55,22 @@ def test_scores(run: Path) -> RunScores:
     return RunScores(predictions.failure_labels, predictions.failure_probs, predictions.episode)
 
 
-def _statistics(column: str, records: list[RunRecord]) -> list[Statistic]:
-    if column == "Average PR-AUC":
+def _statistics(score: str, records: list[RunRecord]) -> list[Statistic]:
+    """Each run's statistic that recomputes ``score`` on drawn episodes."""
+    if score == "test/pr_auc":
         return [average_precision] * len(records)
-    if column == "Average F1":
+    if score == "test/f1_at_val_threshold":
         return [partial(f1_score, threshold=float(record.scores["val/best_threshold"]))
                 for record in records]
-    return [partial(f1_score, threshold=0.5)] * len(records)
+    if score == "test/f1":
+        return [partial(f1_score, threshold=0.5)] * len(records)
+    raise ValueError(f"no bootstrap statistic for {score!r}")
 
 
-def seed_table(title: str, groups: list[SeedGroup], label_columns: list[str], draws: int,
-               draws_path: Path) -> Table:
-    """One row per group: its labels, then the seed summary with intervals; the bootstrap
-    draws (``draws`` per mean) saved to ``draws_path``."""
+def seed_table(title: str, groups: list[SeedGroup], label_columns: list[str], draws: int
+               ) -> tuple[Table, dict[str, np.ndarray]]:
+    """One row per group: its labels, then the seed summary with intervals; and the bootstrap
+    draws (``draws`` per mean) by "row|column"."""
     table = Table(title, label_columns + SUMMARY_COLUMNS)
     positive_rates, saved = [], {}
     for group in groups:
@@ -78,24 +80,18 @@ def seed_table(title: str, groups: list[SeedGroup], label_columns: list[str], dr
         resamples = draw_resamples(episodes, len(group.records), draws)
         cells = []
         for column, score in MEANS.items():
-            values = bootstrap(group.scores, _statistics(column, group.records), resamples)
+            values = bootstrap(group.scores, _statistics(score, group.records), resamples)
             saved[f"{group.name}|{column}"] = values
             cells += [summary.mean[score], format_interval(*interval(values))]
         table.add(*group.labels, *cells, summary.best["test/pr_auc"], summary.best["test/f1"],
                   summary.std["test/pr_auc"], summary.runs, summary.best_seed)
-    with atomic_output(draws_path) as file:
-        np.savez(file, **saved)
     if positive_rates:
         table.notes.append(
             f"Test split; chance PR-AUC (positive (frame, step) rate) = {max(positive_rates):.3f}. "
             f"Means over seeds; 95% CI: percentile bootstrap over test episodes and seeds "
             f"({draws} draws). F1 at each run's validation-tuned threshold, and at 0.5 (paper); "
             f"best = the seed with the highest test PR-AUC (paper).")
-    return table
-
-
-def draws_file(root: Path, name: str) -> Path:
-    return root / f"{name}_bootstrap.npz"
+    return table, saved
 
 
 def best_runs(groups: list[tuple[str, list[RunRecord]]]) -> list[tuple[str, RunRecord]]:

@@ -15,11 +15,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
-import numpy as np
-
 from roar_lab.eval.bootstrap import compare, format_interval
-from roar_lab.experiments.report import Table, write_tables
-from roar_lab.experiments.seed_tables import draws_file
+from roar_lab.experiments.report import Table, read_draws, write_tables
 from roar_lab.experiments.workspace import Workspace
 
 MEANINGFUL_CHANGE = 1e-3  # a score change smaller than this counts as no change
@@ -127,14 +124,6 @@ CLAIMS = (
 def read_rows(path: Path, key: str) -> dict[str, dict]:
     with open(path) as handle:
         return {row[key]: row for row in csv.DictReader(handle)}
-
-
-def read_draws(root: Path, source: str) -> dict[str, np.ndarray]:
-    path = draws_file(root, source)
-    if not path.exists():
-        return {}
-    with np.load(path) as stored:
-        return {key: stored[key] for key in stored.files}
 
 
 def run(workspace: Workspace) -> list[Path]:

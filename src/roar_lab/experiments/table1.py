@@ -8,10 +8,10 @@ from pathlib import Path
 from roar_lab.experiments.names import MODEL_NAMES, MODEL_ORDER, modality
 from roar_lab.experiments.reference_runs import NAME as REFERENCE_NAME
 from roar_lab.experiments.reference_runs import ensure_reference_runs
-from roar_lab.experiments.report import write_tables
+from roar_lab.experiments.report import save_draws, write_tables
 from roar_lab.experiments.runs import ensure_runs, run_keys
-from roar_lab.experiments.seed_tables import (best_runs, draws_file, group_from_runs,
-                                              pr_curve_figure, seed_table)
+from roar_lab.experiments.seed_tables import (best_runs, group_from_runs, pr_curve_figure,
+                                              seed_table)
 from roar_lab.experiments.workspace import Workspace
 
 
@@ -22,17 +22,16 @@ def run(workspace: Workspace) -> list[Path]:
     named.append((REFERENCE_NAME, ensure_reference_runs(
         workspace, [r for r in records if r.key.model == MODEL_ORDER[-1]])))
     modalities = [modality(model) for model in MODEL_ORDER] + ["Multi-Modal"]
-    table = seed_table("Table I: performance of the anomaly detection methods",
+    table, draws = seed_table("Table I: performance of the anomaly detection methods",
                        [group_from_runs([name, kind], runs)
                         for (name, runs), kind in zip(named, modalities)],
-                       ["Model", "Modality"], workspace.scale.bootstrap_draws,
-                       draws_file(workspace.root, "table1"))
+                       ["Model", "Modality"], workspace.scale.bootstrap_draws)
     table.notes.append(f"{REFERENCE_NAME}: gradient-boosted trees per horizon step on hand-made "
                        f"LiDAR, path and image features and their changes over the last 1 and 3 "
                        f"frames (roar_lab.eval.reference), fitted on the same training episodes "
                        f"per seed; a yardstick for what the data holds.")
     written = write_tables(workspace.root, "table1", [table], header=workspace.header("Table I"))
-    written.append(draws_file(workspace.root, "table1"))
+    written.append(save_draws(workspace.root, "table1", draws))
     written.append(pr_curve_figure("Table I: test PR curves (best seed)", best_runs(named),
                                    workspace.output("table1_pr_curves.png")))
     return written
