@@ -5,7 +5,8 @@ import dataclasses
 import pytest
 import torch
 
-from roar_lab.models import CameraTrunk, ResNet18Trunk, VisNavNet, count_parameters, visnav_state_dict
+from roar_lab.models import (CameraTrunk, ResNet18Trunk, VisNavNet, count_parameters,
+                             reference_state_dict, visnav_state_dict)
 
 from .conftest import make_model, random_inputs
 
@@ -75,6 +76,17 @@ def test_loads_visionnavnet_checkpoint_file(tmp_path):
     assert torch.equal(visnav.reg.weight, reference["reg.weight"])
     assert torch.equal(visnav.features.conv1.weight, reference["features.0.weight"])
     assert set(visnav_state_dict(visnav.state_dict())) == set(visnav.state_dict())
+
+
+def test_writes_the_reference_layout_it_reads():
+    net = VisNavNet()
+    reference = reference_state_dict(net.state_dict())
+    assert "features.6.1.bn2.running_var" in reference and "features.layer3.1.bn2.running_var" \
+        not in reference
+    assert {"conv.weight", "fc.weight", "reg.bias"} <= set(reference)
+    back = visnav_state_dict({"state_dict": reference})
+    assert set(back) == set(net.state_dict())
+    assert all(torch.equal(back[key], value) for key, value in net.state_dict().items())
 
 
 def test_visnav_net_regresses_two_values_and_hands_over_its_trunk():

@@ -8,7 +8,8 @@ from .loss import ALPHA, BETA, GAMMA, compute_loss
 from .nmfnet import NMFNet
 from .paad import PAAD
 from .registry import MODELS, build_model, count_parameters
-from .resnet import CAMERA_FEATURE_SHAPE, CAMERA_IMAGE_SHAPE, CameraTrunk, ResNet18Trunk, visnav_state_dict
+from .resnet import (CAMERA_FEATURE_SHAPE, CAMERA_IMAGE_SHAPE, CameraTrunk, ResNet18Trunk,
+                     reference_state_dict, visnav_state_dict)
 from .roar import ABLATIONS, ROAR
 from .visnav import VisNavNet
 
@@ -16,5 +17,5 @@ __all__ = [
     "ABLATIONS", "ALPHA", "BETA", "CAMERA_FEATURE_SHAPE", "CAMERA_IMAGE_SHAPE", "CNNLSTM", "CameraTrunk",
     "GAMMA", "GraphFusion", "MODELS", "NMFNet", "OCCLUSION_SENSORS", "PAAD", "ROAR", "ResNet18Trunk",
     "StepInputs", "StepModel", "StepOutputs", "TensorStep", "VisNavNet", "build_model", "compute_loss",
-    "count_parameters", "export_step", "visnav_state_dict",
+    "count_parameters", "export_step", "reference_state_dict", "visnav_state_dict",
 ]

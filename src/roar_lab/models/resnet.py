@@ -83,6 +83,19 @@ def visnav_state_dict(checkpoint: str | Path | dict) -> dict[str, Tensor]:
     return {_torchvision_name(key): value for key, value in state_dict.items()}
 
 
+def reference_state_dict(state_dict: dict[str, Tensor]) -> dict[str, Tensor]:
+    """VisNavNet's tensors under the reference VisionNavNet's keys (``features.0.weight``, ...),
+    the inverse of ``visnav_state_dict``: a checkpoint of ours that the reference code loads."""
+    index_of = {name: index for index, name in _REFERENCE_INDEX_NAMES.items()}
+    renamed = {}
+    for key, value in state_dict.items():
+        parts = key.split(".")
+        if parts[0] == "features" and parts[1] in index_of:
+            parts[1] = index_of[parts[1]]
+        renamed[".".join(parts)] = value
+    return renamed
+
+
 def _torchvision_name(key: str) -> str:
     parts = key.split(".")
     if parts[0] == "features" and parts[1] in _REFERENCE_INDEX_NAMES:
