@@ -17,8 +17,10 @@ the episodes `data_tools.convert --format paad` makes of them; the trunk is a ra
 visual-navigation net (`--trunk-seed`), saved as a checkpoint of the reference's layout, which
 both load. Ours runs as close to the reference as its flags allow: 1-frame windows, batch 16, the
 reference's loss weight (alpha = 0.01 x its number of training batches, computed from the CSV with
-its rebalancing rule), ``--our-overrides`` for anything else. Its validation split (15 % of the
-training episodes) stays: the reference has none.
+its rebalancing rule), ``--our-overrides`` for anything else (with ``--tag`` naming the variant's
+folder), ``--calibrate-bn N`` to give ours the trunk with BatchNorm statistics averaged over N
+training images (the reference's trunk runs in train mode, so its statistics follow the data). Its
+validation split (15 % of the training episodes) stays: the reference has none.
 
 Printed: per seed, the reference's test PR-AUC after every epoch (its own printout) and ours at
 the last epoch (`roar_lab.evaluate` on `last.ckpt`) and at the epoch our validation picks
@@ -70,6 +72,32 @@ def random_trunk(path: Path, seed: int) -> Path:
         torch.manual_seed(seed)
         torch.save({"state_dict": reference_state_dict(VisNavNet().state_dict())}, path)
     return path
+
+
+def calibrated_trunk(trunk: Path, images: Path, frames: int) -> Path:
+    """The trunk with its BatchNorm statistics averaged over `frames` training images (evenly
+    spread): what the reference's running statistics move towards while it trains in train mode."""
+    from roar_lab.data.preprocess import PreprocessConfig, decode_rgb, normalise_image
+    from roar_lab.models import VisNavNet, reference_state_dict
+    out = trunk.with_name(f"{trunk.name.split('.')[0]}_bn{frames}.pth.tar")
+    if out.exists():
+        return out
+    net = VisNavNet()
+    net.load_pretrained(trunk)
+    for module in net.modules():
+        if isinstance(module, torch.nn.BatchNorm2d):
+            module.reset_running_stats()
+            module.momentum = None  # a cumulative average over all batches
+    paths = sorted(images.glob("*.jpg"))
+    picks = [paths[int(i)] for i in np.linspace(0, len(paths) - 1, min(frames, len(paths)))]
+    config = PreprocessConfig()
+    net.train()
+    with torch.no_grad():
+        for start in range(0, len(picks), 32):
+            batch = [normalise_image(decode_rgb(p.read_bytes(), config)) for p in picks[start:start + 32]]
+            net(torch.from_numpy(np.stack(batch)))
+    torch.save({"state_dict": reference_state_dict(net.state_dict())}, out)
+    return out
 
 
 def reference_alpha(train_csv: Path) -> float:
@@ -137,6 +165,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--our-overrides", nargs="*", default=[],
                         help="extra `python -m roar_lab.train` overrides for our runs")
     parser.add_argument("--tag", default="ours", help="folder name of our runs (one per variant)")
+    parser.add_argument("--calibrate-bn", type=int, default=0, metavar="FRAMES",
+                        help="our runs use the trunk with its BatchNorm statistics averaged over "
+                             "this many training images (0: the trunk as both loops load it)")
     args = parser.parse_args(argv)
     checkout = os.environ.get("PAAD_REFERENCE")
     if not checkout or not (Path(checkout) / "train.py").exists():
@@ -146,14 +177,17 @@ def main(argv: list[str] | None = None) -> int:
     work.mkdir(parents=True, exist_ok=True)
     raw, episodes = simulate(args.preset, args.sim_seed, work)
     trunk = random_trunk(work / f"visnav_random_seed{args.trunk_seed}.pth.tar", args.trunk_seed)
+    ours_trunk = calibrated_trunk(trunk, raw / "train_set" / "images_train", args.calibrate_bn) \
+        if args.calibrate_bn else trunk
     alpha = reference_alpha(csv_path(raw, "train"))
     print(f"{args.preset} preset, simulator seed {args.sim_seed}; random trunk seed "
-          f"{args.trunk_seed}; {args.epochs} epochs; alpha {alpha:.2f}")
+          f"{args.trunk_seed}; {args.epochs} epochs; alpha {alpha:.2f} (reference rule); ours "
+          f"({args.tag}): trunk {ours_trunk.name}, overrides {' '.join(args.our_overrides) or 'none'}")
     reference_last, ours_last = [], []
     for seed in args.seeds:
         curve = run_reference(Path(checkout), python, raw, trunk, seed, args.epochs,
                               work / "reference" / f"seed{seed}")
-        ours = run_ours(episodes, trunk, seed, args.epochs, alpha, args.our_overrides,
+        ours = run_ours(episodes, ours_trunk, seed, args.epochs, alpha, args.our_overrides,
                         work / args.tag / f"seed{seed}")
         reference_last.append(curve[-1])
         ours_last.append(ours["last"])
