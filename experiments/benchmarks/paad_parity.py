@@ -44,6 +44,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from roar_lab.engine.checkpoint import serialize, write_atomic
+
 REFERENCE_BATCH = 16  # the reference's train.py default
 AP_LINE = re.compile(r"Average precision on the test set: ([0-9.]+)")
 
@@ -70,7 +72,7 @@ def random_trunk(path: Path, seed: int) -> Path:
     from roar_lab.models import VisNavNet, reference_state_dict
     if not path.exists():
         torch.manual_seed(seed)
-        torch.save({"state_dict": reference_state_dict(VisNavNet().state_dict())}, path)
+        write_atomic(serialize({"state_dict": reference_state_dict(VisNavNet().state_dict())}), path)
     return path
 
 
@@ -96,7 +98,7 @@ def calibrated_trunk(trunk: Path, images: Path, frames: int) -> Path:
         for start in range(0, len(picks), 32):
             batch = [normalise_image(decode_rgb(p.read_bytes(), config)) for p in picks[start:start + 32]]
             net(torch.from_numpy(np.stack(batch)))
-    torch.save({"state_dict": reference_state_dict(net.state_dict())}, out)
+    write_atomic(serialize({"state_dict": reference_state_dict(net.state_dict())}), out)
     return out
 
 
