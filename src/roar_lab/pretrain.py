@@ -19,7 +19,7 @@ import torch
 
 from roar_lab.argtypes import non_negative_int, positive_float, positive_int
 from roar_lab.atomic import write_json_atomic
-from roar_lab.data.episode import EpisodeReader, list_episodes
+from roar_lab.data.episode import EpisodeReader, episodes_of_split
 from roar_lab.data.preprocess import PreprocessConfig, decode_rgb, normalise_image
 from roar_lab.engine import Module, Trainer, seed_everything
 from roar_lab.engine.checkpoint import write_atomic, serialize
@@ -112,15 +112,6 @@ def heldout_r2(net: VisNavNet, test: TruthFrames, train: TruthFrames, frames: in
             for i, name in enumerate(TARGETS)} | {"frames": int(len(picks))}
 
 
-def split_paths(episodes: Path, split: str) -> list[Path]:
-    paths = []
-    for path in list_episodes(episodes):
-        with EpisodeReader(path) as reader:
-            if reader.metadata.split == split:
-                paths.append(path)
-    return paths
-
-
 def pretrain(episodes: Path, out: Path, steps: int, batch_size: int, lr: float, seed: int,
              workers: int = 0, eval_frames: int = 300) -> dict:
     """Train for `steps` optimiser steps; writes the trunk file and its `.json` summary (returned):
@@ -137,7 +128,7 @@ def pretrain(episodes: Path, out: Path, steps: int, batch_size: int, lr: float, 
         write_atomic(serialize({"state_dict": task.net.state_dict()}), out)
         write_json_atomic(out.with_suffix(".json"), summary)
         return summary
-    dataset = TruthFrames(split_paths(episodes, "train"), PreprocessConfig())
+    dataset = TruthFrames(episodes_of_split(episodes, "train"), PreprocessConfig())
     if len(dataset) < batch_size:
         raise ValueError(f"{episodes}: {len(dataset)} training frames with ground truth; the "
                          f"visual-navigation labels come from the simulator's /truth channel")
@@ -146,7 +137,7 @@ def pretrain(episodes: Path, out: Path, steps: int, batch_size: int, lr: float, 
     trainer.fit(task, TruthData(dataset, batch_size, workers))
     write_atomic(serialize({"state_dict": task.net.state_dict()}), out)
     summary["train_loss"] = float(trainer.callback_metrics.get("train/loss", float("nan")))
-    test = TruthFrames(split_paths(episodes, "test"), PreprocessConfig())
+    test = TruthFrames(episodes_of_split(episodes, "test"), PreprocessConfig())
     if eval_frames and len(test):
         summary["heldout_r2"] = heldout_r2(task.net, test, dataset, eval_frames)
     write_json_atomic(out.with_suffix(".json"), summary)

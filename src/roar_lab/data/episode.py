@@ -577,3 +577,13 @@ def list_episodes(root: str | Path) -> list[Path]:
     if not root.is_dir():
         raise FileNotFoundError(f"{root}: no such episode file or folder")
     return sorted(p for p in root.rglob("*.mcap") if not p.name.startswith("."))
+
+
+def episodes_of_split(root: str | Path, split: str) -> list[Path]:
+    """The episodes under `root` whose metadata names `split` ("train", "test"), sorted."""
+    paths = []
+    for path in list_episodes(root):
+        with EpisodeReader(path) as reader:
+            if reader.metadata.split == split:
+                paths.append(path)
+    return paths

@@ -22,8 +22,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from roar_lab.build import data_settings, datamodule_from_config, model_from_config
 from roar_lab.configs import compose_config
-from roar_lab.data.episode import list_episodes
-from roar_lab.data.windows import read_episode_info
+from roar_lab.data.episode import episodes_of_split
 from roar_lab.experiments.workspace import Workspace
 from roar_lab.trained import TrainedModel, load_model
 
@@ -180,4 +179,4 @@ def run_config(record: RunRecord) -> DictConfig:
 def split_episodes(record: RunRecord, split: str = "test") -> list[Path]:
     """The episodes of one split of the data a run was trained on, in order."""
     cfg = run_config(record)
-    return [path for path in list_episodes(cfg.data.root) if read_episode_info(path).split == split]
+    return episodes_of_split(cfg.data.root, split)

@@ -80,26 +80,21 @@ def visnav_state_dict(checkpoint: str | Path | dict) -> dict[str, Tensor]:
     state_dict = {key.removeprefix("module."): value for key, value in state_dict.items()}
     if not any(key.startswith("features.") for key in state_dict):
         return {f"features.{key}": value for key, value in state_dict.items() if not key.startswith("fc.")}
-    return {_torchvision_name(key): value for key, value in state_dict.items()}
+    return {_rename_feature(key, _REFERENCE_INDEX_NAMES): value for key, value in state_dict.items()}
 
 
 def reference_state_dict(state_dict: dict[str, Tensor]) -> dict[str, Tensor]:
     """VisNavNet's tensors under the reference VisionNavNet's keys (``features.0.weight``, ...),
     the inverse of ``visnav_state_dict``: a checkpoint of ours that the reference code loads."""
     index_of = {name: index for index, name in _REFERENCE_INDEX_NAMES.items()}
-    renamed = {}
-    for key, value in state_dict.items():
-        parts = key.split(".")
-        if parts[0] == "features" and parts[1] in index_of:
-            parts[1] = index_of[parts[1]]
-        renamed[".".join(parts)] = value
-    return renamed
+    return {_rename_feature(key, index_of): value for key, value in state_dict.items()}
 
 
-def _torchvision_name(key: str) -> str:
+def _rename_feature(key: str, names: dict[str, str]) -> str:
+    """``features.A.rest`` -> ``features.names[A].rest`` (other keys as they are)."""
     parts = key.split(".")
-    if parts[0] == "features" and parts[1] in _REFERENCE_INDEX_NAMES:
-        parts[1] = _REFERENCE_INDEX_NAMES[parts[1]]
+    if parts[0] == "features" and parts[1] in names:
+        parts[1] = names[parts[1]]
     return ".".join(parts)
 
 
