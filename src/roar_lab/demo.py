@@ -1,8 +1,8 @@
 """python -m roar_lab.demo [--out demo_out] : the whole chain on simulated data, on a CPU.
 
 Simulates the `demo` preset as ROS 1 bags, converts and labels them, pretrains the camera trunk on
-the simulator's visual-navigation ground truth, trains ROAR and PAAD (sharing that trunk, so one
-feature cache serves both), fits the reference learner (gradient-boosted trees on hand-made sensor
+the simulator's visual-navigation ground truth, fills the feature cache of that shared trunk, trains
+ROAR and PAAD side by side (one core each, their output in `runs/MODEL.log`), fits the reference learner (gradient-boosted trees on hand-made sensor
 features, `roar_lab.eval.reference`) on the same training episodes, and prints their test PR-AUC
 and F1 side by side. Every stage is the project's own command, run as a user would; a re-run
 skips what is finished.
@@ -18,7 +18,8 @@ from pathlib import Path
 
 from roar_lab.experiments.reference_runs import fit_reference_run
 from roar_lab.experiments.runs import read_run
-from roar_lab.experiments.workspace import DataPaths, prepare_data, run_stage
+from roar_lab.experiments.workspace import (DataPaths, Stage, build_feature_cache,
+                                            prepare_data, run_stages_at_once)
 from roar_lab.logs import add_logging_flags, configure_from_args
 
 MODELS = ("roar", "paad")
@@ -39,17 +40,19 @@ def main(argv: list[str] | None = None) -> int:
     started = time.perf_counter()
     prepare_data(DataPaths(logs=out / "logs", episodes=episodes, trunk=trunk), args.preset,
                  args.seed, args.pretrain_steps)
-    scores = {}
-    for model in MODELS:
-        run_dir = out / "runs" / model
-        if not (run_dir / "scores.json").exists():
-            run_stage(f"train {model}", "roar_lab.train", f"model={model}",
-                      f"experiment={args.experiment}", f"seed={args.seed}",
-                      f"data.root={episodes}", f"camera_trunk={trunk}", f"hydra.run.dir={run_dir}")
-        scores[model] = json.loads((run_dir / "scores.json").read_text())
-    reference = out / "runs" / "reference_gbm"
+    runs = out / "runs"
+    pending = [model for model in MODELS if not (runs / model / "scores.json").exists()]
+    if pending:
+        overrides = [f"experiment={args.experiment}", f"seed={args.seed}", f"data.root={episodes}",
+                     f"camera_trunk={trunk}"]
+        build_feature_cache(overrides, [args.seed])
+        run_stages_at_once([Stage(f"train {model}", ("roar_lab.train", f"model={model}", *overrides,
+                                                     f"hydra.run.dir={runs / model}"),
+                                  runs / f"{model}.log") for model in pending])
+    scores = {model: json.loads((runs / model / "scores.json").read_text()) for model in MODELS}
+    reference = runs / "reference_gbm"
     if not (reference / "scores.json").exists():
-        fit_reference_run(read_run(out / "runs" / MODELS[0]), args.seed, reference, {})
+        fit_reference_run(read_run(runs / MODELS[0]), args.seed, reference, {})
     scores["GBM"] = json.loads((reference / "scores.json").read_text())
     print_table(scores, time.perf_counter() - started)
     return 0

@@ -17,13 +17,11 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
-import torch
 from omegaconf import DictConfig, OmegaConf
 
-from roar_lab.build import data_settings, datamodule_from_config, model_from_config
-from roar_lab.configs import compose_config
+from roar_lab.build import data_settings
 from roar_lab.data.episode import episodes_of_split
-from roar_lab.experiments.workspace import Workspace
+from roar_lab.experiments.workspace import Workspace, build_feature_cache
 from roar_lab.trained import TrainedModel, load_model
 
 log = logging.getLogger(__name__)
@@ -71,18 +69,6 @@ def data_overrides(workspace: Workspace) -> list[str]:
             *workspace.scale.train_overrides]
 
 
-def build_feature_cache(workspace: Workspace, seeds: list[int]) -> None:
-    """Fill the shared trunk-feature cache for every seed's split before runs start in parallel
-    (each seed carves its own validation episodes, so its flipped frames differ)."""
-    device = "cuda" if torch.cuda.is_available() else "cpu"
-    for seed in seeds:
-        cfg = compose_config("train", [*data_overrides(workspace), f"seed={seed}"])
-        if not cfg.data.feature_cache:
-            return
-        model = model_from_config(cfg).to(device)
-        datamodule_from_config(cfg, model).setup("fit")
-
-
 def multirun_command(workspace: Workspace, model: str, ablation: str, seeds: list[int]) -> list[str]:
     return [sys.executable, "-m", "roar_lab.train", "-m", f"model={model}", f"ablation={ablation}",
             f"seed={','.join(str(seed) for seed in seeds)}", *data_overrides(workspace),
@@ -107,7 +93,7 @@ def ensure_runs(workspace: Workspace, keys: list[RunKey]) -> list[RunRecord]:
     missing = sorted(key for key in keys if not is_finished(workspace.runs, key))
     if missing:
         workspace.prepare()
-        build_feature_cache(workspace, sorted({key.seed for key in missing}))
+        build_feature_cache(data_overrides(workspace), sorted({key.seed for key in missing}))
         jobs = max(1, workspace.scale.jobs)
         multiruns = multirun_groups(missing, jobs)
         log.info(f"== training {len(missing)} runs in {len(multiruns)} multiruns, {jobs} at once")

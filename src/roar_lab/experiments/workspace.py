@@ -8,12 +8,17 @@ from __future__ import annotations
 
 import json
 import logging
+import os
 import subprocess
 import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import torch
+
+from roar_lab.build import datamodule_from_config, model_from_config
+from roar_lab.configs import compose_config
 from roar_lab.experiments.machine import machine_description
 from roar_lab.experiments.scale import Scale
 from roar_lab.pretrain import describe
@@ -29,6 +34,51 @@ def run_stage(name: str, *args: str) -> float:
     seconds = time.perf_counter() - start
     log.info(f"== {name} took {seconds:.0f} s")
     return seconds
+
+
+@dataclass(frozen=True)
+class Stage:
+    """`python -m ARGS`, its output going to `log_file`."""
+
+    name: str
+    args: tuple[str, ...]
+    log_file: Path
+
+
+def run_stages_at_once(stages: list[Stage]) -> None:
+    """Run the stages side by side, one thread each (one per core); raises RuntimeError naming
+    every stage that failed, with its log's last lines, once all have ended."""
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    running = []
+    for stage in stages:
+        stage.log_file.parent.mkdir(parents=True, exist_ok=True)
+        log.info(f"== {stage.name}: python -m {' '.join(stage.args)} (log: {stage.log_file})")
+        output = open(stage.log_file, "w")
+        running.append((stage, output, time.perf_counter(), subprocess.Popen(
+            [sys.executable, "-m", *stage.args], stdout=output, stderr=subprocess.STDOUT, env=env)))
+    failed = []
+    for stage, output, start, process in running:
+        returncode = process.wait()
+        output.close()
+        log.info(f"== {stage.name} took {time.perf_counter() - start:.0f} s (exit {returncode})")
+        if returncode:
+            tail = "".join(stage.log_file.read_text(errors="replace").splitlines(True)[-15:])
+            failed.append(f"  {stage.name}: exit {returncode}, log {stage.log_file}\n{tail}")
+    if failed:
+        raise RuntimeError("stages failed:\n" + "\n".join(failed))
+
+
+def build_feature_cache(train_overrides: list[str], seeds: list[int]) -> None:
+    """Fill the shared trunk-feature cache for every seed's split (in this process, on every
+    core) before runs that share it start side by side (each seed carves its own validation
+    episodes, so its flipped frames differ)."""
+    device = "cuda" if torch.cuda.is_available() else "cpu"
+    for seed in seeds:
+        cfg = compose_config("train", [*train_overrides, f"seed={seed}"])
+        if not cfg.data.feature_cache:
+            return
+        model = model_from_config(cfg).to(device)
+        datamodule_from_config(cfg, model).setup("fit")
 
 
 @dataclass(frozen=True)
