@@ -16,8 +16,9 @@ import sys
 from pathlib import Path
 
 BEGIN, END = "<!-- results:begin -->", "<!-- results:end -->"
-ORDER = ("summary", "table1", "table2", "table3", "fig4", "fig5", "occlusion")
-FIGURES = {"table1": ["table1_pr_curves"], "table3": ["table3_pr_curves"], "fig4": ["fig4"],
+ORDER = ("summary", "resolution", "table1", "table2", "table3", "fig4", "fig5", "occlusion",
+         "curves")
+FIGURES = {"curves": ["curves"], "table1": ["table1_pr_curves"], "table3": ["table3_pr_curves"], "fig4": ["fig4"],
            "fig5": ["fig5"], "occlusion": ["occlusion"]}
 
 

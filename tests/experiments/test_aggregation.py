@@ -1,6 +1,7 @@
 """Aggregation over fabricated run folders: seed summaries, the paper's layout, files written."""
 
 import csv
+import json
 import math
 
 import numpy as np
@@ -145,6 +146,11 @@ def test_claims_with_bootstrap_draws_are_paired_and_can_be_unresolved(tmp_path):
     assert claims["ROAR beats Fixed Occlusion on average PR-AUC"]["Holds here"] == "not resolved"
     assert claims["ROAR beats No Occlusion on average PR-AUC"]["Holds here"] == "holds"
     assert "interval of the paired difference" in (tmp_path / "summary.md").read_text()
+    resolution, = read_csv(tmp_path / "resolution.csv")  # Table III's 6 pairs; no Table I here
+    assert resolution["Table"] == "table3" and resolution["Pairs"] == "6"
+    # No Occlusion - ROAR is a constant (width 0); Fixed Occlusion's extra noise is the widest
+    assert float(resolution["Smallest half-width"]) == pytest.approx(0.0, abs=1e-9)
+    assert float(resolution["Largest half-width"]) == pytest.approx(1.96 * 0.0206, rel=0.1)
 
 
 def test_multiruns_deal_seeds_over_the_jobs():
@@ -155,3 +161,12 @@ def test_multiruns_deal_seeds_over_the_jobs():
     assert multirun_groups(keys, 2) == [("roar", "none", [0, 2, 4]), ("roar", "none", [1, 3]),
                                         ("roar", "no_state", [0, 2, 4]), ("roar", "no_state", [1, 3])]
     assert multirun_groups(run_keys(["paad"], ["none"], 1), 4) == [("paad", "none", [0])]
+
+
+def test_learning_curve_counts_a_resumed_epoch_once(tmp_path):
+    from roar_lab.experiments.curves import validation_curve
+    lines = [{"epoch": 0, "step": 5, "train/loss_step": 1.0}, {"epoch": 0, "val/pr_auc": 0.2},
+             {"epoch": 1, "val/pr_auc": 0.3}, {"epoch": 1, "val/pr_auc": 0.35},  # redone
+             {"epoch": 2, "val/pr_auc": 0.25}]
+    (tmp_path / "metrics.jsonl").write_text("".join(json.dumps(line) + "\n" for line in lines))
+    assert validation_curve(tmp_path).tolist() == [0.2, 0.35, 0.25]

@@ -40,6 +40,10 @@ def test_every_recipe_writes_its_table_and_figures(smoke_out):
     for figure in ("table1_pr_curves", "table3_pr_curves", "fig4", "fig5", "occlusion"):
         assert (smoke_out / f"{figure}.png").read_bytes()[:4] == b"\x89PNG"
     assert (smoke_out / "fig4.rrd").stat().st_size > 0
+    curves = {row["Model"]: row for row in rows(smoke_out / "curves.csv")}
+    assert {"ROAR", "PAAD", "ROAR (No State)"} <= set(curves)
+    assert curves["ROAR"]["Seeds"] == "1" and 0.0 <= float(curves["ROAR"]["epoch 1"]) <= 1.0
+    assert (smoke_out / "curves.png").read_bytes()[:4] == b"\x89PNG"
     claims = rows(smoke_out / "summary.csv")
     assert len(claims) == 14 and {row["Holds here"] for row in claims} <= {
         "holds", "does not hold", "not resolved"}

@@ -20,8 +20,9 @@ from roar_lab.experiments.scale import load_scale, scale_names
 from roar_lab.experiments.workspace import Workspace
 
 RECIPES = ("table1", "table2", "table3", "fig4", "fig5", "occlusion")
-# `summary` checks the paper's claims on the tables present; `all` runs every recipe, then it.
-EXTRA = ("summary",)
+# They read what the recipes made: `curves` the runs' learning curves, `summary` the paper's
+# claims on the tables present; `all` runs every recipe, then them.
+EXTRA = ("curves", "summary")
 from roar_lab.logs import add_logging_flags, configure_from_args
 
 log = logging.getLogger(__name__)

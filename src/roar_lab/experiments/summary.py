@@ -5,22 +5,28 @@ what the paper reports and whether it holds here, with the numbers it rests on. 
 saved bootstrap draws (`NAME_bootstrap.npz`: Tables I and III, the occlusion table), two rows are
 compared draw by draw, paired by test episode and seed: a claim `holds` or `does not hold` when
 the 95 % interval of the difference excludes 0, and is `not resolved` when it contains 0. Other
-claims (timings, Fig. 5) compare the table's numbers.
+claims (timings, Fig. 5) compare the table's numbers. A second table says how small a paired
+difference of mean test PR-AUC the runs resolve: the half-widths of those intervals over every
+pair of rows of Tables I and III (`DIR/resolution.md`, `resolution.csv`).
 """
 
 from __future__ import annotations
 
 import csv
 from dataclasses import dataclass
+from itertools import combinations
 from pathlib import Path
 from typing import Callable
 
-from roar_lab.eval.bootstrap import compare, format_interval
+import numpy as np
+
+from roar_lab.eval.bootstrap import compare, format_interval, interval
 from roar_lab.experiments.report import Table, read_draws, write_tables
 from roar_lab.experiments.workspace import Workspace
 
 MEANINGFUL_CHANGE = 1e-3  # a score change smaller than this counts as no change
 HOLDS, FAILS, UNRESOLVED = "holds", "does not hold", "not resolved"
+RESOLUTION_TABLES, RESOLUTION_COLUMN = ("table1", "table3"), "Average PR-AUC"
 Check = Callable[[dict, dict], tuple[str, str]]  # (rows by name, draws by "row|column")
 
 
@@ -146,4 +152,35 @@ def run(workspace: Workspace) -> list[Path]:
     if missing:
         table.notes.append(f"Not checked (recipe not run in this folder): "
                            f"{', '.join(sorted(set(missing)))}.")
-    return write_tables(workspace.root, "summary", [table], header=workspace.header("Summary"))
+    written = write_tables(workspace.root, "summary", [table], header=workspace.header("Summary"))
+    resolution = resolution_table(workspace.root)
+    if resolution.rows:
+        written += write_tables(workspace.root, "resolution", [resolution],
+                                header=workspace.header("Resolution"))
+    return written
+
+
+def resolution_table(root: Path) -> Table:
+    """Half-widths of the 95 % intervals of the paired differences between every two rows' mean
+    test PR-AUC, per table with bootstrap draws: a difference larger than its half-width is
+    resolved."""
+    table = Table("The paired difference of mean test PR-AUC these runs resolve",
+                  ["Table", "Pairs", "Smallest half-width", "Median half-width",
+                   "Largest half-width"])
+    for name in RESOLUTION_TABLES:
+        draws = {key.split("|")[0]: values for key, values in read_draws(root, name).items()
+                 if key.endswith(f"|{RESOLUTION_COLUMN}")}
+        widths = [_half_width(draws[a] - draws[b]) for a, b in combinations(sorted(draws), 2)]
+        if widths:
+            table.add(name, len(widths), float(np.min(widths)), float(np.median(widths)),
+                      float(np.max(widths)))
+    table.notes.append("Half-width of the 95 % bootstrap interval of a paired difference (draw "
+                       "by draw, paired by test episode and seed): two rows whose means differ "
+                       "by more than it are told apart (the claims above say holds or does not "
+                       "hold); a smaller difference is not resolved.")
+    return table
+
+
+def _half_width(draws: np.ndarray) -> float:
+    low, high = interval(draws)
+    return (high - low) / 2
