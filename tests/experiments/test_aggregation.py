@@ -165,8 +165,11 @@ def test_multiruns_deal_seeds_over_the_jobs():
 
 def test_learning_curve_counts_a_resumed_epoch_once(tmp_path):
     from roar_lab.experiments.curves import validation_curve
-    lines = [{"epoch": 0, "step": 5, "train/loss_step": 1.0}, {"epoch": 0, "val/pr_auc": 0.2},
-             {"epoch": 1, "val/pr_auc": 0.3}, {"epoch": 1, "val/pr_auc": 0.35},  # redone
-             {"epoch": 2, "val/pr_auc": 0.25}]
+    lines = [{"epoch": 0, "step": 5, "train/loss_step": 1.0},
+             {"epoch": 0, "val/pr_auc": 0.2, "train/loss": 1.0},
+             {"epoch": 1, "val/pr_auc": 0.3, "train/loss": 0.9},
+             {"epoch": 1, "val/pr_auc": 0.35, "train/loss": 0.8},  # redone after a resume
+             {"epoch": 2, "val/pr_auc": 0.25, "train/loss": 0.7},
+             {"epoch": 3, "val/pr_auc": 0.35}]  # the best checkpoint scored after training
     (tmp_path / "metrics.jsonl").write_text("".join(json.dumps(line) + "\n" for line in lines))
     assert validation_curve(tmp_path).tolist() == [0.2, 0.35, 0.25]

@@ -21,16 +21,18 @@ from roar_lab.experiments.runs import RunRecord, read_runs
 from roar_lab.experiments.workspace import Workspace
 
 SCORE = "val/pr_auc"
+EPOCH_END = "train/loss"  # logged once per training epoch, with its validation
 
 
 def validation_curve(run: Path) -> np.ndarray:
-    """A run's validation PR-AUC per epoch (the last record of each epoch, so a resumed epoch
-    counts once)."""
+    """A run's validation PR-AUC per training epoch: the records that end an epoch (they carry
+    its training loss; the final scoring of the best checkpoint does not), the last of each
+    epoch, so that a resumed epoch counts once."""
     by_epoch = {}
     with open(run / "metrics.jsonl") as handle:
         for line in handle:
             record = json.loads(line)
-            if SCORE in record:
+            if SCORE in record and EPOCH_END in record:
                 by_epoch[int(record["epoch"])] = float(record[SCORE])
     return np.array([by_epoch[epoch] for epoch in sorted(by_epoch)])
 
