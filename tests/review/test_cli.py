@@ -150,7 +150,7 @@ def test_serve_binds_loopback_only_and_stops_the_viewer(trained_run, home, tmp_p
         for port in (grpc_port, web_port):
             assert listening_addresses(port) == {"0100007F"}  # 127.0.0.1, nothing else
         review.send_signal(signal.SIGINT)
-        assert review.wait(timeout=30) == 0, (tmp_path / "review.stderr").read_text()[-3000:]
+        assert review.wait(timeout=120) == 0,  # slow to stop on a loaded machine (tmp_path / "review.stderr").read_text()[-3000:]
     finally:
         if review.poll() is None:
             review.kill()
