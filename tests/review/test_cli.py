@@ -150,7 +150,8 @@ def test_serve_binds_loopback_only_and_stops_the_viewer(trained_run, home, tmp_p
         for port in (grpc_port, web_port):
             assert listening_addresses(port) == {"0100007F"}  # 127.0.0.1, nothing else
         review.send_signal(signal.SIGINT)
-        assert review.wait(timeout=120) == 0,  # slow to stop on a loaded machine (tmp_path / "review.stderr").read_text()[-3000:]
+        # two minutes: stopping the viewer took over 30 s with four processes on two cores
+        assert review.wait(timeout=120) == 0, (tmp_path / "review.stderr").read_text()[-3000:]
     finally:
         if review.poll() is None:
             review.kill()
