@@ -73,12 +73,14 @@ def build_feature_cache(train_overrides: list[str], seeds: list[int]) -> None:
     core) before runs that share it start side by side (each seed carves its own validation
     episodes, so its flipped frames differ)."""
     device = "cuda" if torch.cuda.is_available() else "cpu"
+    start = time.perf_counter()
     for seed in seeds:
         cfg = compose_config("train", [*train_overrides, f"seed={seed}"])
         if not cfg.data.feature_cache:
             return
         model = model_from_config(cfg).to(device)
         datamodule_from_config(cfg, model).setup("fit")
+    log.info(f"== feature cache ready after {time.perf_counter() - start:.0f} s")
 
 
 @dataclass(frozen=True)
