@@ -57,13 +57,18 @@ def run_stages_at_once(stages: list[Stage]) -> None:
         running.append((stage, output, time.perf_counter(), subprocess.Popen(
             [sys.executable, "-m", *stage.args], stdout=output, stderr=subprocess.STDOUT, env=env)))
     failed = []
-    for stage, output, start, process in running:
-        returncode = process.wait()
-        output.close()
-        log.info(f"== {stage.name} took {time.perf_counter() - start:.0f} s (exit {returncode})")
-        if returncode:
-            tail = "".join(stage.log_file.read_text(errors="replace").splitlines(True)[-15:])
-            failed.append(f"  {stage.name}: exit {returncode}, log {stage.log_file}\n{tail}")
+    while running:
+        time.sleep(0.5)
+        for entry in [entry for entry in running if entry[3].poll() is not None]:
+            running.remove(entry)
+            stage, output, start, process = entry
+            output.close()
+            log.info(f"== {stage.name} took {time.perf_counter() - start:.0f} s "
+                     f"(exit {process.returncode})")
+            if process.returncode:
+                tail = "".join(stage.log_file.read_text(errors="replace").splitlines(True)[-15:])
+                failed.append(f"  {stage.name}: exit {process.returncode}, log {stage.log_file}"
+                              f"\n{tail}")
     if failed:
         raise RuntimeError("stages failed:\n" + "\n".join(failed))
 
