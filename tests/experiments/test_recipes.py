@@ -114,3 +114,9 @@ def test_unknown_scale_and_recipe_are_refused(tmp_path):
     assert result.returncode == 2 and "table9" in result.stderr
     with pytest.raises(ValueError, match="--scale huge.*known scales: cpu, paper, smoke"):
         load_scale("huge")
+
+
+def test_curves_without_runs_is_an_error_that_names_the_folder(tmp_path):
+    result = experiments("curves", "--scale", "smoke", "--out", str(tmp_path), timeout=120)
+    assert result.returncode == 1 and "Traceback" not in result.stderr
+    assert f"{tmp_path / 'runs'}: no finished run" in result.stderr

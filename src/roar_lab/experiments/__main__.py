@@ -62,7 +62,7 @@ def main(argv: list[str] | None = None) -> int:
             log.info(f"== recipe {name}")
             for path in recipe.run(workspace):
                 print(f"wrote {path}")
-    except RunsFailed as error:
+    except (RunsFailed, FileNotFoundError) as error:  # failed runs; a recipe's missing input
         log.error(error)
         return 1
     print(f"== done in {(time.perf_counter() - started) / 60:.1f} min")
