@@ -1,10 +1,10 @@
 """python -m roar_lab.demo [--out demo_out] : the whole chain on simulated data, on a CPU.
 
 Simulates the `demo` preset as ROS 1 bags, converts and labels them, pretrains the camera trunk on
-the simulator's visual-navigation ground truth, fills the feature cache of that shared trunk, trains
-ROAR and PAAD side by side (one core each, their output in `runs/MODEL.log`), fits the reference learner (gradient-boosted trees on hand-made sensor
-features, `roar_lab.eval.reference`) on the same training episodes, and prints their test PR-AUC
-and F1 side by side. Every stage is the project's own command, run as a user would; a re-run
+the simulator's visual-navigation ground truth, fills the feature cache of that shared trunk,
+trains ROAR and PAAD side by side (one core each, their output in `runs/MODEL.log`), fits the
+reference learner (gradient-boosted trees on hand-made sensor features, `roar_lab.eval.reference`)
+on the same training episodes, and prints their test PR-AUC and F1 side by side. Every stage is the project's own command, run as a user would; a re-run
 skips what is finished.
 """
 
