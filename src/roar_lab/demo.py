@@ -46,9 +46,13 @@ def main(argv: list[str] | None = None) -> int:
         overrides = [f"experiment={args.experiment}", f"seed={args.seed}", f"data.root={episodes}",
                      f"camera_trunk={trunk}"]
         build_feature_cache(overrides, [args.seed])
-        run_stages_at_once([Stage(f"train {model}", ("roar_lab.train", f"model={model}", *overrides,
-                                                     f"hydra.run.dir={runs / model}"),
-                                  runs / f"{model}.log") for model in pending])
+        try:
+            run_stages_at_once([Stage(f"train {model}", ("roar_lab.train", f"model={model}",
+                                                         *overrides, f"hydra.run.dir={runs / model}"),
+                                      runs / f"{model}.log") for model in pending])
+        except RuntimeError as error:  # names each failed training and its log
+            print(error, file=sys.stderr)
+            return 1
     scores = {model: json.loads((runs / model / "scores.json").read_text()) for model in MODELS}
     reference = runs / "reference_gbm"
     if not (reference / "scores.json").exists():
