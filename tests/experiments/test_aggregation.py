@@ -173,3 +173,13 @@ def test_learning_curve_counts_a_resumed_epoch_once(tmp_path):
              {"epoch": 3, "val/pr_auc": 0.35}]  # the best checkpoint scored after training
     (tmp_path / "metrics.jsonl").write_text("".join(json.dumps(line) + "\n" for line in lines))
     assert validation_curve(tmp_path).tolist() == [0.2, 0.35, 0.25]
+
+
+def test_the_reference_row_is_not_one_of_the_models_a_claim_ranks(tmp_path):
+    from roar_lab.experiments import summary
+    (tmp_path / "table1.csv").write_text(
+        "Model,Average PR-AUC,Average F1\nPAAD,0.3,0.3\nROAR,0.5,0.5\nReference (GBM),0.6,0.6\n")
+    summary.run(Workspace(tmp_path, load_scale("smoke")))
+    claims = {row["Claim"]: row for row in read_csv(tmp_path / "summary.csv")}
+    highest = claims["ROAR has the highest average PR-AUC of the six models"]
+    assert highest["Holds here"] == "holds" and "Reference" not in highest["Numbers"]
