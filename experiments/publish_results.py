@@ -18,8 +18,8 @@ from pathlib import Path
 BEGIN, END = "<!-- results:begin -->", "<!-- results:end -->"
 ORDER = ("summary", "resolution", "table1", "table2", "table3", "fig4", "fig5", "occlusion",
          "curves")
-FIGURES = {"curves": ["curves"], "table1": ["table1_pr_curves"], "table3": ["table3_pr_curves"], "fig4": ["fig4"],
-           "fig5": ["fig5"], "occlusion": ["occlusion"]}
+FIGURES = {"table1": ["table1_pr_curves"], "table3": ["table3_pr_curves"], "fig4": ["fig4"],
+           "fig5": ["fig5"], "occlusion": ["occlusion"], "curves": ["curves"]}
 
 
 def results_text(source: Path, present: list[str], figures: Path) -> str:

@@ -4,8 +4,8 @@ Simulates the `demo` preset as ROS 1 bags, converts and labels them, pretrains t
 the simulator's visual-navigation ground truth, fills the feature cache of that shared trunk,
 trains ROAR and PAAD side by side (one core each, their output in `runs/MODEL.log`), fits the
 reference learner (gradient-boosted trees on hand-made sensor features, `roar_lab.eval.reference`)
-on the same training episodes, and prints their test PR-AUC and F1 side by side. Every stage is the project's own command, run as a user would; a re-run
-skips what is finished.
+on the same training episodes, and prints their test PR-AUC and F1 side by side. Every stage is
+the project's own command, run as a user would; a re-run skips what is finished.
 """
 
 from __future__ import annotations
@@ -46,10 +46,11 @@ def main(argv: list[str] | None = None) -> int:
         overrides = [f"experiment={args.experiment}", f"seed={args.seed}", f"data.root={episodes}",
                      f"camera_trunk={trunk}"]
         build_feature_cache(overrides, [args.seed])
+        trainings = [Stage(f"train {model}", ("roar_lab.train", f"model={model}", *overrides,
+                                              f"hydra.run.dir={runs / model}"),
+                           runs / f"{model}.log") for model in pending]
         try:
-            run_stages_at_once([Stage(f"train {model}", ("roar_lab.train", f"model={model}",
-                                                         *overrides, f"hydra.run.dir={runs / model}"),
-                                      runs / f"{model}.log") for model in pending])
+            run_stages_at_once(trainings)
         except RuntimeError as error:  # names each failed training and its log
             print(error, file=sys.stderr)
             return 1
