@@ -18,7 +18,7 @@ from pathlib import Path
 
 from roar_lab.experiments.reference_runs import fit_reference_run
 from roar_lab.experiments.runs import read_run
-from roar_lab.experiments.workspace import (DataPaths, Stage, build_feature_cache,
+from roar_lab.experiments.workspace import (DataPaths, Stage, StageFailed, build_feature_cache,
                                             prepare_data, run_stages_at_once)
 from roar_lab.logs import add_logging_flags, configure_from_args
 
@@ -36,8 +36,24 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     configure_from_args(args)
     out = args.out.resolve()
-    episodes, trunk = out / "episodes", out / "trunk.pt"
     started = time.perf_counter()
+    try:
+        runs = prepare_and_train(out, args)
+    except StageFailed as error:  # names the failed stage (each training with its log)
+        print(f"error: {error}", file=sys.stderr)
+        return 1
+    scores = {model: json.loads((runs / model / "scores.json").read_text()) for model in MODELS}
+    reference = runs / "reference_gbm"
+    if not (reference / "scores.json").exists():
+        fit_reference_run(read_run(runs / MODELS[0]), args.seed, reference, {})
+    scores["GBM"] = json.loads((reference / "scores.json").read_text())
+    print_table(scores, time.perf_counter() - started)
+    return 0
+
+
+def prepare_and_train(out: Path, args: argparse.Namespace) -> Path:
+    """Data, trunk and feature cache, then ROAR and PAAD side by side; returns the runs folder."""
+    episodes, trunk = out / "episodes", out / "trunk.pt"
     prepare_data(DataPaths(logs=out / "logs", episodes=episodes, trunk=trunk), args.preset,
                  args.seed, args.pretrain_steps)
     runs = out / "runs"
@@ -46,21 +62,10 @@ def main(argv: list[str] | None = None) -> int:
         overrides = [f"experiment={args.experiment}", f"seed={args.seed}", f"data.root={episodes}",
                      f"camera_trunk={trunk}"]
         build_feature_cache(overrides, [args.seed])
-        trainings = [Stage(f"train {model}", ("roar_lab.train", f"model={model}", *overrides,
-                                              f"hydra.run.dir={runs / model}"),
-                           runs / f"{model}.log") for model in pending]
-        try:
-            run_stages_at_once(trainings)
-        except RuntimeError as error:  # names each failed training and its log
-            print(error, file=sys.stderr)
-            return 1
-    scores = {model: json.loads((runs / model / "scores.json").read_text()) for model in MODELS}
-    reference = runs / "reference_gbm"
-    if not (reference / "scores.json").exists():
-        fit_reference_run(read_run(runs / MODELS[0]), args.seed, reference, {})
-    scores["GBM"] = json.loads((reference / "scores.json").read_text())
-    print_table(scores, time.perf_counter() - started)
-    return 0
+        run_stages_at_once([Stage(f"train {model}", ("roar_lab.train", f"model={model}",
+                                                    *overrides, f"hydra.run.dir={runs / model}"),
+                                  runs / f"{model}.log") for model in pending])
+    return runs
 
 
 def print_table(scores: dict[str, dict], seconds: float) -> None:

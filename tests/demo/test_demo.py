@@ -31,3 +31,12 @@ def test_demo_chain_on_the_tiny_preset(tmp_path):
                             "--preset", "tiny", "--experiment", "smoke"],
                            capture_output=True, text=True, env=env, timeout=300)
     assert rerun.returncode == 0 and "train roar" not in rerun.stdout  # finished stages skipped
+
+
+def test_a_failed_data_stage_is_one_error_line_and_exit_1(tmp_path):
+    result = subprocess.run([sys.executable, "-m", "roar_lab.demo", "--out", str(tmp_path / "demo"),
+                             "--preset", "no_such_preset"], capture_output=True, text=True,
+                            timeout=120)
+    assert result.returncode == 1
+    assert "error: stage simulate failed (exit" in result.stderr
+    assert "Traceback" not in result.stderr.split("error: stage simulate")[-1]

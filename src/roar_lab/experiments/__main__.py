@@ -17,7 +17,7 @@ from pathlib import Path
 
 from roar_lab.experiments.runs import RunsFailed
 from roar_lab.experiments.scale import load_scale, scale_names
-from roar_lab.experiments.workspace import Workspace
+from roar_lab.experiments.workspace import StageFailed, Workspace
 
 RECIPES = ("table1", "table2", "table3", "fig4", "fig5", "occlusion")
 # They read what the recipes made: `curves` the runs' learning curves, `summary` the paper's
@@ -62,7 +62,8 @@ def main(argv: list[str] | None = None) -> int:
             log.info(f"== recipe {name}")
             for path in recipe.run(workspace):
                 print(f"wrote {path}")
-    except (RunsFailed, FileNotFoundError) as error:  # failed runs; a recipe's missing input
+    except (RunsFailed, StageFailed, FileNotFoundError) as error:  # failed runs or data stages;
+        # a recipe's missing input
         log.error(error)
         return 1
     print(f"== done in {(time.perf_counter() - started) / 60:.1f} min")

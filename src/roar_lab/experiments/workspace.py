@@ -26,11 +26,18 @@ from roar_lab.pretrain import describe
 log = logging.getLogger(__name__)
 
 
+class StageFailed(RuntimeError):
+    """A stage's command exited with an error; the message names the stage (its own error went
+    to its output)."""
+
+
 def run_stage(name: str, *args: str) -> float:
-    """`python -m ARGS` in a child process; returns its duration (raises if it fails)."""
+    """`python -m ARGS` in a child process; returns its duration (StageFailed if it fails)."""
     log.info(f"== {name}: python -m {' '.join(args)}")
     start = time.perf_counter()
-    subprocess.run([sys.executable, "-m", *args], check=True)
+    returncode = subprocess.run([sys.executable, "-m", *args]).returncode
+    if returncode:
+        raise StageFailed(f"stage {name} failed (exit {returncode}): python -m {' '.join(args)}")
     seconds = time.perf_counter() - start
     log.info(f"== {name} took {seconds:.0f} s")
     return seconds
@@ -46,7 +53,7 @@ class Stage:
 
 
 def run_stages_at_once(stages: list[Stage]) -> None:
-    """Run the stages side by side, one thread each (one per core); raises RuntimeError naming
+    """Run the stages side by side, one thread each (one per core); raises StageFailed naming
     every stage that failed, with its log's last lines, once all have ended."""
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     running = []
@@ -70,7 +77,7 @@ def run_stages_at_once(stages: list[Stage]) -> None:
                 failed.append(f"  {stage.name}: exit {process.returncode}, log {stage.log_file}"
                               f"\n{tail}")
     if failed:
-        raise RuntimeError("stages failed:\n" + "\n".join(failed))
+        raise StageFailed("stages failed:\n" + "\n".join(failed))
 
 
 def build_feature_cache(train_overrides: list[str], seeds: list[int]) -> None:
