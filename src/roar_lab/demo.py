@@ -1,11 +1,13 @@
 """python -m roar_lab.demo [--out demo_out] : the whole chain on simulated data, on a CPU.
 
-Simulates the `demo` preset as ROS 1 bags, converts and labels them, pretrains the camera trunk on
-the simulator's visual-navigation ground truth, fills the feature cache of that shared trunk,
-trains ROAR and PAAD side by side (one core each, their output in `runs/MODEL.log`), fits the
-reference learner (gradient-boosted trees on hand-made sensor features, `roar_lab.eval.reference`)
-on the same training episodes, and prints their test PR-AUC and F1 side by side. Every stage is
-the project's own command, run as a user would; a re-run skips what is finished.
+Simulates the `demo` preset as ROS 1 bags, converts and labels them, writes the shared camera trunk
+(a seeded random one unless `--pretrain-steps N` pretrains it on the simulator's visual-navigation
+ground truth: the 40 steps that fit 2 minutes explain nothing and scored no better, see
+docs/training.md), fills the feature cache of that trunk, trains ROAR and PAAD side by side (one
+core each, their output in `runs/MODEL.log`), fits the reference learner (gradient-boosted trees
+on hand-made sensor features, `roar_lab.eval.reference`) on the same training episodes, and prints
+their test PR-AUC and F1 side by side. Every stage is the project's own command, run as a user
+would; a re-run skips what is finished.
 """
 
 from __future__ import annotations
@@ -30,7 +32,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=Path("demo_out"))
     parser.add_argument("--preset", default="demo")
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--pretrain-steps", type=int, default=40)
+    parser.add_argument("--pretrain-steps", type=int, default=0,
+                        help="visual-navigation pretraining steps of the camera trunk (default 0: "
+                             "a seeded random trunk)")
     parser.add_argument("--experiment", default="demo", help="conf/experiment/ preset for training")
     add_logging_flags(parser)
     args = parser.parse_args(argv)

@@ -1,0 +1,25 @@
+"""`pretrain(steps=0)`: the seeded random trunk the demo uses by default."""
+
+import torch
+
+from roar_lab.pretrain import describe, pretrain
+
+from .conftest import make_model
+
+
+def _trunk_weights(tmp_path, name: str, seed: int) -> dict:
+    out = tmp_path / f"{name}.pt"
+    summary = pretrain(tmp_path / "no_episodes_needed", out, steps=0, batch_size=4, lr=1e-3,
+                       seed=seed)
+    assert summary == {"steps": 0, "train_loss": None, "heldout_r2": None}
+    assert out.with_suffix(".json").exists()
+    return make_model("roar", {}, trunk_checkpoint=str(out)).camera_trunk.state_dict()
+
+
+def test_a_random_trunk_is_fixed_by_its_seed_and_loads_into_the_models(tmp_path):
+    first, again = _trunk_weights(tmp_path, "a", 0), _trunk_weights(tmp_path, "b", 0)
+    other = _trunk_weights(tmp_path, "c", 1)
+    assert all(torch.equal(first[key], again[key]) for key in first)
+    assert not torch.equal(first["features.conv1.weight"], other["features.conv1.weight"])
+    assert describe({"steps": 0, "train_loss": None, "heldout_r2": None}) == \
+        "a seeded random trunk (not trained)"
