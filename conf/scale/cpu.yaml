@@ -2,7 +2,7 @@
 # with the feature cache. Every model and 5 seeds; fewer frames (4,800 training, 2,400 test, about
 # a sixth of the paper's) and epochs (12 instead of 50, on overlapping windows) than the paper.
 # Tables I and III are 45 runs; on the simulator's version 2 a ROAR-sized run of 12 epochs takes
-# 8-9 min on one core and a PAAD run 11, so both tables need about 3.3 h on 2 cores
+# 8-10 min on one core and a PAAD run 11, so both tables need about 3.3 h on 2 cores
 # (experiments/README.md).
 simulator:
   preset: cpu
