@@ -62,8 +62,7 @@ def main(argv: list[str] | None = None) -> int:
             log.info(f"== recipe {name}")
             for path in recipe.run(workspace):
                 print(f"wrote {path}")
-    except (RunsFailed, StageFailed, FileNotFoundError) as error:  # failed runs or data stages;
-        # a recipe's missing input
+    except (RunsFailed, StageFailed, FileNotFoundError) as error:  # runs, stages, missing input
         log.error(error)
         return 1
     print(f"== done in {(time.perf_counter() - started) / 60:.1f} min")
