@@ -1,12 +1,17 @@
-"""python -m roar_lab.pretrain --episodes DIR --out trunk.pt [--steps 60] ...
+"""python -m roar_lab.pretrain --episodes DIR --out trunk.pt [--steps 600] ...
 
 Pretrains the camera trunk on the visual-navigation task (PAAD reference): regress the robot's heading
 relative to the row and its distance ratio (lateral position) from one image, with the reference's
 VisionNavNet (ResNet-18 trunk, 3x3 conv 512->64, fc 1280->64, dropout 0.5, fc 64->2). The labels are
-the simulator's ground truth (`/truth` channel of training episodes). The output is a
-`{'state_dict': ...}` file that every model loads as `camera_trunk=trunk.pt`, and beside it
-`trunk.json`: the steps, the final training loss and the held-out R² of both targets on up to
-`--eval-frames` test-split frames (evenly spread), which the command also prints.
+the simulator's ground truth (`/truth` channel of training episodes). By default the net sees the
+image at half resolution (`--image-downscale 2`, docs/training.md: a ResNet-18 from scratch learns
+this task within minutes of 2 CPU cores only there), with Adam on a one-cycle schedule peaking at
+`--lr`, left-right mirrored images (heading negated, distance ratio mirrored about the centre) and
+colour jitter (`--colour-jitter-p`).
+The output is a `{'state_dict': ...}` file that every model loads as `camera_trunk=trunk.pt` (its
+resolution included), and beside it `trunk.json`: the steps, the resolution, the final training
+loss and the held-out R² of both targets on up to `--eval-frames` test-split frames (evenly spread),
+which the command also prints.
 """
 
 from __future__ import annotations
@@ -17,23 +22,36 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from roar_lab.argtypes import non_negative_int, positive_float, positive_int
+from roar_lab.argtypes import non_negative_int, positive_float, positive_int, probability
 from roar_lab.atomic import write_json_atomic
 from roar_lab.data.episode import EpisodeReader, episodes_of_split
-from roar_lab.data.preprocess import PreprocessConfig, decode_rgb, normalise_image
+from roar_lab.data.preprocess import PreprocessConfig, colour_jitter, decode_rgb, normalise_image
 from roar_lab.engine import Module, Trainer, seed_everything
 from roar_lab.engine.checkpoint import write_atomic, serialize
 from roar_lab.engine.datamodule import DataModule
+from roar_lab.models.resnet import IMAGE_DOWNSCALES
 from roar_lab.models.visnav import VisNavNet
 
 TARGETS = ("heading_rad", "distance_ratio")
 
 
-class TruthFrames(torch.utils.data.Dataset):
-    """(image, [heading, distance ratio]) of every training frame with ground truth."""
+def mirrored(image: torch.Tensor, target: np.ndarray) -> tuple[torch.Tensor, np.ndarray]:
+    """The left-right mirror image and its targets: the heading negates, and the distance to the
+    left row over the row width becomes the distance to the right one (1 - ratio)."""
+    heading, ratio = target
+    return image.flip(-1), np.array([-heading, 1.0 - ratio], dtype=np.float32)
 
-    def __init__(self, paths: list[Path], config: PreprocessConfig):
+
+class TruthFrames(torch.utils.data.Dataset):
+    """(image, [heading, distance ratio]) of every frame with ground truth. With `augment_seed`
+    (training), each item is mirrored left-right with probability 0.5 (``mirrored``) and colour-
+    jittered with probability `colour_jitter_p` (the models' jitter, ``colour_jitter``)."""
+
+    def __init__(self, paths: list[Path], config: PreprocessConfig, augment_seed: int | None = None,
+                 colour_jitter_p: float = 0.0):
         self.paths, self.config = paths, config
+        self.augment_rng = None if augment_seed is None else np.random.default_rng(augment_seed)
+        self.colour_jitter_p = colour_jitter_p
         self.index: list[tuple[int, int, np.ndarray]] = []
         for episode, path in enumerate(paths):
             with EpisodeReader(path) as reader:
@@ -52,27 +70,32 @@ class TruthFrames(torch.utils.data.Dataset):
         return len(self.index)
 
     def __getitem__(self, item: int):
-        target = self.index[item][2]
+        rng, target = self.augment_rng, self.index[item][2]
+        image = self.image(item, jitter=rng is not None and rng.random() < self.colour_jitter_p)
+        if rng is not None and rng.random() < 0.5:
+            image, target = mirrored(image, target)
         standardised = ((target - self.target_mean) / self.target_std).astype(np.float32)
-        return self.image(item), torch.from_numpy(standardised)
+        return image, torch.from_numpy(standardised)
 
-    def image(self, item: int) -> torch.Tensor:
+    def image(self, item: int, jitter: bool = False) -> torch.Tensor:
         episode, frame, _ = self.index[item]
         if episode not in self._readers:
             self._readers[episode] = EpisodeReader(self.paths[episode])
-        jpeg = self._readers[episode].frame(frame).jpeg
-        return torch.from_numpy(normalise_image(decode_rgb(jpeg, self.config)))
+        rgb = decode_rgb(self._readers[episode].frame(frame).jpeg, self.config)
+        if jitter:
+            rgb = colour_jitter(rgb, self.augment_rng, self.config)
+        return torch.from_numpy(normalise_image(rgb))
 
     def __getstate__(self) -> dict:
         return {**self.__dict__, "_readers": {}}
 
 
 class VisNavTask(Module):
-    def __init__(self, lr: float):
+    def __init__(self, lr: float, steps: int, image_downscale: int):
         super().__init__()
-        self.net = VisNavNet()
-        self.lr = lr
-        self.hparams = {"task": "visnav", "lr": lr}
+        self.net = VisNavNet(image_downscale)
+        self.lr, self.steps = lr, steps
+        self.hparams = {"task": "visnav", "lr": lr, "steps": steps, "image_downscale": image_downscale}
 
     def training_step(self, batch, batch_idx):
         images, targets = batch
@@ -81,7 +104,11 @@ class VisNavTask(Module):
         return loss
 
     def configure_optimizers(self):
-        return torch.optim.Adam(self.net.parameters(), lr=self.lr)
+        optimizer = torch.optim.Adam(self.net.parameters(), lr=self.lr)
+        if not self.steps:
+            return optimizer
+        schedule = torch.optim.lr_scheduler.OneCycleLR(optimizer, max_lr=self.lr, total_steps=self.steps)
+        return {"optimizer": optimizer, "lr_scheduler": {"scheduler": schedule, "interval": "step"}}
 
 
 class TruthData(DataModule):
@@ -113,7 +140,8 @@ def heldout_r2(net: VisNavNet, test: TruthFrames, train: TruthFrames, frames: in
 
 
 def pretrain(episodes: Path, out: Path, steps: int, batch_size: int, lr: float, seed: int,
-             workers: int = 0, eval_frames: int = 300) -> dict:
+             image_downscale: int = 2, colour_jitter_p: float = 0.5, workers: int = 0,
+             eval_frames: int = 300) -> dict:
     """Train for `steps` optimiser steps; writes the trunk file and its `.json` summary (returned):
     the final training loss (mean squared error of the standardised targets: 1.0 is what
     predicting the mean scores) and the held-out R² (``heldout_r2``; None when not measured).
@@ -122,13 +150,15 @@ def pretrain(episodes: Path, out: Path, steps: int, batch_size: int, lr: float, 
     can share (and so share one feature cache).
     """
     seed_everything(seed)
-    task = VisNavTask(lr)
-    summary = {"steps": steps, "train_loss": None, "heldout_r2": None}
+    task = VisNavTask(lr, steps, image_downscale)
+    summary = {"steps": steps, "image_downscale": image_downscale, "train_loss": None,
+               "heldout_r2": None}
     if steps == 0:
         write_atomic(serialize({"state_dict": task.net.state_dict()}), out)
         write_json_atomic(out.with_suffix(".json"), summary)
         return summary
-    dataset = TruthFrames(episodes_of_split(episodes, "train"), PreprocessConfig())
+    dataset = TruthFrames(episodes_of_split(episodes, "train"), PreprocessConfig(), augment_seed=seed,
+                          colour_jitter_p=colour_jitter_p)
     if len(dataset) < batch_size:
         raise ValueError(f"{episodes}: {len(dataset)} training frames with ground truth; the "
                          f"visual-navigation labels come from the simulator's /truth channel")
@@ -145,14 +175,15 @@ def pretrain(episodes: Path, out: Path, steps: int, batch_size: int, lr: float, 
 
 
 def describe(summary: dict) -> str:
-    """One line: steps, training loss and held-out R² of a trunk summary."""
+    """One line: steps, resolution, training loss and held-out R² of a trunk summary."""
+    resolution = "half" if summary.get("image_downscale", 1) == 2 else "full"
     if not summary["steps"]:
-        return "a seeded random trunk (not trained)"
+        return f"a seeded random trunk (not trained), {resolution} resolution"
     r2 = summary["heldout_r2"]
     measured = (f"held-out R² heading {r2['heading_rad']:.3f}, distance ratio "
                 f"{r2['distance_ratio']:.3f} ({r2['frames']} test frames)") if r2 \
         else "held-out R² not measured (no test frames with ground truth)"
-    return (f"{summary['steps']} steps, training loss {summary['train_loss']:.3f} (standardised "
+    return (f"{summary['steps']} steps at {resolution} resolution, training loss {summary['train_loss']:.3f} (standardised "
             f"MSE, 1 = predicting the mean); {measured}")
 
 
@@ -160,16 +191,20 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="python -m roar_lab.pretrain", description=__doc__)
     parser.add_argument("--episodes", type=Path, required=True)
     parser.add_argument("--out", type=Path, required=True, help="trunk weights file to write")
-    parser.add_argument("--steps", type=non_negative_int, default=60)
-    parser.add_argument("--batch-size", type=positive_int, default=16)
-    parser.add_argument("--lr", type=positive_float, default=0.0005)
+    parser.add_argument("--steps", type=non_negative_int, default=600)
+    parser.add_argument("--batch-size", type=positive_int, default=32)
+    parser.add_argument("--lr", type=positive_float, default=0.001, help="peak of the one-cycle schedule")
+    parser.add_argument("--image-downscale", type=int, choices=IMAGE_DOWNSCALES, default=2,
+                        help="2: the trunk sees the image at half resolution (120 x 160); 1: full")
+    parser.add_argument("--colour-jitter-p", type=probability, default=0.5,
+                        help="share of training images colour-jittered (the models' reference 0.5)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--workers", type=non_negative_int, default=0)
     parser.add_argument("--eval-frames", type=non_negative_int, default=300,
                         help="test-split frames the held-out R² is measured on (0: none)")
     args = parser.parse_args(argv)
     summary = pretrain(args.episodes, args.out, args.steps, args.batch_size, args.lr, args.seed,
-                       args.workers, args.eval_frames)
+                       args.image_downscale, args.colour_jitter_p, args.workers, args.eval_frames)
     print(f"visual-navigation pretraining: {describe(summary)}; trunk written to {args.out}")
 
 

@@ -2,15 +2,18 @@
 
 import dataclasses
 
+import pytest
 import torch
 
-from roar_lab.models import TensorStep, export_step
+from roar_lab.models import TensorStep, VisNavNet, export_step
 
 from .conftest import make_model, random_inputs
 
 
-def test_roar_step_exports_and_matches_eager():
-    model = make_model("roar", {}).eval()
+@pytest.mark.parametrize("image_downscale", [1, 2], ids=["full_resolution", "half_resolution"])
+def test_roar_step_exports_and_matches_eager(image_downscale):
+    trunk = VisNavNet(image_downscale).state_dict()
+    model = make_model("roar", {}, trunk_checkpoint=trunk).eval()
     example = random_inputs(1, images=True)
     program = export_step(model, example)
     exported = program.module()

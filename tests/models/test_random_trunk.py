@@ -11,7 +11,7 @@ def _trunk_weights(tmp_path, name: str, seed: int) -> dict:
     out = tmp_path / f"{name}.pt"
     summary = pretrain(tmp_path / "no_episodes_needed", out, steps=0, batch_size=4, lr=1e-3,
                        seed=seed)
-    assert summary == {"steps": 0, "train_loss": None, "heldout_r2": None}
+    assert summary == {"steps": 0, "image_downscale": 2, "train_loss": None, "heldout_r2": None}
     assert out.with_suffix(".json").exists()
     return make_model("roar", {}, trunk_checkpoint=str(out)).camera_trunk.state_dict()
 
@@ -21,5 +21,5 @@ def test_a_random_trunk_is_fixed_by_its_seed_and_loads_into_the_models(tmp_path)
     other = _trunk_weights(tmp_path, "c", 1)
     assert all(torch.equal(first[key], again[key]) for key in first)
     assert not torch.equal(first["features.conv1.weight"], other["features.conv1.weight"])
-    assert describe({"steps": 0, "train_loss": None, "heldout_r2": None}) == \
-        "a seeded random trunk (not trained)"
+    assert describe({"steps": 0, "image_downscale": 2, "train_loss": None, "heldout_r2": None}) == \
+        "a seeded random trunk (not trained), half resolution"

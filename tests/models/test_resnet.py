@@ -84,9 +84,10 @@ def test_writes_the_reference_layout_it_reads():
     assert "features.6.1.bn2.running_var" in reference and "features.layer3.1.bn2.running_var" \
         not in reference
     assert {"conv.weight", "fc.weight", "reg.bias"} <= set(reference)
+    assert "image_downscale" not in reference  # the reference layout is full resolution
     back = visnav_state_dict({"state_dict": reference})
-    assert set(back) == set(net.state_dict())
-    assert all(torch.equal(back[key], value) for key, value in net.state_dict().items())
+    assert set(back) == set(net.state_dict()) - {"image_downscale"}
+    assert all(torch.equal(back[key], net.state_dict()[key]) for key in back)
 
 
 def test_visnav_net_regresses_two_values_and_hands_over_its_trunk():

@@ -1,8 +1,11 @@
 """ResNet-18 trunk with torchvision's module names, and the frozen camera trunk built on it.
 
 The camera trunk is ResNet-18 without pooling and fc (512 x 8 x 10 for a 240 x 320 image) followed by
-the visual-navigation net's 3x3 stride-2 conv 512->64, giving 64 x 4 x 5. It is frozen and always in
-eval mode, so BatchNorm statistics never move and an image gives the same features as a cache of them.
+the visual-navigation net's 3x3 stride-2 conv 512->64, giving 64 x 4 x 5. A trunk may instead see the
+image at half resolution (its 2x2 average, 120 x 160: 512 x 4 x 5, the conv at stride 1, the same
+64 x 4 x 5 out; four times cheaper); the weights carry which (`image_downscale`, 1 or 2), so a trunk
+runs at the resolution it was trained at. It is frozen and always in eval mode, so BatchNorm
+statistics never move and an image gives the same features as a cache of them.
 """
 
 from collections import OrderedDict
@@ -10,9 +13,11 @@ from pathlib import Path
 
 import torch
 from torch import Tensor, nn
+from torch.nn import functional as F
 
 CAMERA_IMAGE_SHAPE = (3, 240, 320)  # PAAD reference: 320 x 240 RGB camera
 CAMERA_FEATURE_SHAPE = (64, 4, 5)
+IMAGE_DOWNSCALES = (1, 2)  # the full image (the reference) or its 2x2 average
 
 # nn.Sequential(*list(resnet18.children())[:-2]) in the reference VisionNavNet numbers its children;
 # these are the torchvision names of the ones that hold weights.
@@ -67,6 +72,35 @@ class ResNet18Trunk(nn.Sequential):
                 nn.init.kaiming_normal_(module.weight, mode="fan_out", nonlinearity="relu")
 
 
+class VisNavTrunk(nn.Module):
+    """ResNet-18 + the visual-navigation conv at a chosen input resolution: (B,3,240,320) image ->
+    (B,64,4,5). The base of the visual-navigation net and of the frozen camera trunk (same keys)."""
+
+    def __init__(self, image_downscale: int = 1):
+        super().__init__()
+        self.features = ResNet18Trunk()
+        self.conv = nn.Conv2d(512, 64, 3, 2, 1)
+        self.register_buffer("image_downscale", torch.tensor(image_downscale))
+        self._set_downscale(image_downscale)
+
+    def _set_downscale(self, downscale: int) -> None:
+        if downscale not in IMAGE_DOWNSCALES:
+            raise ValueError(f"image_downscale must be one of {IMAGE_DOWNSCALES}, got {downscale}")
+        self.downscale = downscale
+        self.conv.stride = (2 // downscale, 2 // downscale)  # layer4 is 8 x 10 or 4 x 5 -> 4 x 5
+
+    def _load_from_state_dict(self, state_dict, prefix, *args):
+        # Torchvision and reference checkpoints (and ours from before the key) are full resolution.
+        state_dict.setdefault(prefix + "image_downscale", torch.tensor(1))
+        super()._load_from_state_dict(state_dict, prefix, *args)
+        self._set_downscale(int(self.image_downscale))
+
+    def trunk_features(self, images: Tensor) -> Tensor:
+        if self.downscale != 1:
+            images = F.avg_pool2d(images, self.downscale)
+        return self.conv(self.features(images))
+
+
 def visnav_state_dict(checkpoint: str | Path | dict) -> dict[str, Tensor]:
     """Read a checkpoint and return its tensors under VisNavNet's keys (features.*, conv.*, fc.*, reg.*).
 
@@ -86,8 +120,12 @@ def visnav_state_dict(checkpoint: str | Path | dict) -> dict[str, Tensor]:
 def reference_state_dict(state_dict: dict[str, Tensor]) -> dict[str, Tensor]:
     """VisNavNet's tensors under the reference VisionNavNet's keys (``features.0.weight``, ...),
     the inverse of ``visnav_state_dict``: a checkpoint of ours that the reference code loads."""
+    if int(state_dict.get("image_downscale", 1)) != 1:
+        raise ValueError("the reference VisionNavNet runs at full resolution; this trunk is trained "
+                         "at half resolution (image_downscale 2)")
     index_of = {name: index for index, name in _REFERENCE_INDEX_NAMES.items()}
-    return {_rename_feature(key, index_of): value for key, value in state_dict.items()}
+    return {_rename_feature(key, index_of): value for key, value in state_dict.items()
+            if key != "image_downscale"}
 
 
 def _rename_feature(key: str, names: dict[str, str]) -> str:
@@ -98,14 +136,13 @@ def _rename_feature(key: str, names: dict[str, str]) -> str:
     return ".".join(parts)
 
 
-class CameraTrunk(nn.Module):
-    """Frozen ResNet-18 trunk + visual-navigation conv: (B,3,240,320) image -> (B,64,4,5) features."""
+class CameraTrunk(VisNavTrunk):
+    """Frozen ResNet-18 trunk + visual-navigation conv: (B,3,240,320) image -> (B,64,4,5) features.
+    Without a checkpoint: randomly initialised, at full resolution."""
 
     def __init__(self, checkpoint: str | Path | dict | None = None, chunk_size: int = 32):
         super().__init__()
         self.chunk_size = chunk_size  # images per trunk pass in features_of (bounds peak memory)
-        self.features = ResNet18Trunk()
-        self.conv = nn.Conv2d(512, 64, 3, 2, 1)
         if checkpoint is not None:
             self.load_pretrained(checkpoint)
         self.requires_grad_(False)
@@ -121,14 +158,15 @@ class CameraTrunk(nn.Module):
         A torchvision checkpoint has no visual-navigation conv, so ``conv.weight`` and ``conv.bias`` stay.
         """
         state_dict = visnav_state_dict(checkpoint)
-        state_dict = {k: v for k, v in state_dict.items() if k.startswith(("features.", "conv."))}
+        state_dict = {k: v for k, v in state_dict.items()
+                      if k.startswith(("features.", "conv.")) or k == "image_downscale"}
         missing, _ = self.load_state_dict(state_dict, strict=False)
         if any(key.startswith("features.") for key in missing):
             raise ValueError(f"checkpoint lacks ResNet-18 weights: {missing}")
         return missing
 
     def forward(self, images: Tensor) -> Tensor:
-        return self.conv(self.features(images))
+        return self.trunk_features(images)
 
     def features_of(self, camera: Tensor) -> Tensor:
         """Trunk features of a camera input that is either the image or the features already."""
