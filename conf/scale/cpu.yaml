@@ -7,7 +7,7 @@
 simulator:
   preset: cpu
   seed: 0
-pretrain_steps: 100
+pretrain_steps: 600  # the camera trunk at half resolution, about 14 min (docs/training.md)
 seeds: 5
 jobs: 2  # two single-threaded training processes, one per core
 train_overrides: [experiment=demo, trainer.max_epochs=12, data.num_workers=0, callbacks=none]

@@ -4,6 +4,7 @@ simulator:
   preset: paper
   seed: 0
 pretrain_steps: 2000
+pretrain_image_downscale: 1  # the reference's full resolution, affordable on a GPU
 seeds: 5  # paper: averages over 5 trainings
 jobs: 1
 train_overrides: [trainer=gpu, data.num_workers=4]

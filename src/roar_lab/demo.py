@@ -1,9 +1,9 @@
 """python -m roar_lab.demo [--out demo_out] : the whole chain on simulated data, on a CPU.
 
 Simulates the `demo` preset as ROS 1 bags, converts and labels them, writes the shared camera trunk
-(a seeded random one unless `--pretrain-steps N` pretrains it on the simulator's visual-navigation
-ground truth: the 40 steps that fit 2 minutes explain nothing and scored no better, see
-docs/training.md), fills the feature cache of that trunk, trains ROAR and PAAD side by side (one
+(a seeded random one at half resolution unless `--pretrain-steps N` pretrains it on the
+simulator's visual-navigation ground truth: the few steps that fit here explain nothing and a
+random trunk scored no worse, see docs/training.md), fills the feature cache of that trunk, trains ROAR and PAAD side by side (one
 core each, their output in `runs/MODEL.log`), fits the reference learner (gradient-boosted trees
 on hand-made sensor features, `roar_lab.eval.reference`) on the same training episodes, and prints
 their test PR-AUC and F1 side by side. Every stage is the project's own command, run as a user
@@ -23,6 +23,7 @@ from roar_lab.experiments.runs import read_run
 from roar_lab.experiments.workspace import (DataPaths, Stage, StageFailed, build_feature_cache,
                                             prepare_data, run_stages_at_once)
 from roar_lab.logs import add_logging_flags, configure_from_args
+from roar_lab.models.resnet import IMAGE_DOWNSCALES
 
 MODELS = ("roar", "paad")
 
@@ -35,6 +36,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--pretrain-steps", type=int, default=0,
                         help="visual-navigation pretraining steps of the camera trunk (default 0: "
                              "a seeded random trunk)")
+    parser.add_argument("--image-downscale", type=int, choices=IMAGE_DOWNSCALES, default=2,
+                        help="the camera trunk's input resolution: 2 half (default), 1 full")
     parser.add_argument("--experiment", default="demo", help="conf/experiment/ preset for training")
     add_logging_flags(parser)
     args = parser.parse_args(argv)
@@ -59,7 +62,7 @@ def prepare_and_train(out: Path, args: argparse.Namespace) -> Path:
     """Data, trunk and feature cache, then ROAR and PAAD side by side; returns the runs folder."""
     episodes, trunk = out / "episodes", out / "trunk.pt"
     prepare_data(DataPaths(logs=out / "logs", episodes=episodes, trunk=trunk), args.preset,
-                 args.seed, args.pretrain_steps)
+                 args.seed, args.pretrain_steps, args.image_downscale)
     runs = out / "runs"
     pending = [model for model in MODELS if not (runs / model / "scores.json").exists()]
     if pending:

@@ -26,6 +26,7 @@ def test_demo_chain_on_the_tiny_preset(tmp_path):
     assert summary["steps"] == 1 and summary["heldout_r2"]["frames"] > 0
     assert {"heading_rad", "distance_ratio"} <= set(summary["heldout_r2"])
     trunk = CameraTrunk(str(demo / "trunk.pt"))
+    assert trunk.downscale == 2 and summary["image_downscale"] == 2  # the demo's default
     assert trunk(torch.zeros(1, 3, 240, 320)).shape == (1, 64, 4, 5)
     rerun = subprocess.run([sys.executable, "-m", "roar_lab.demo", "--out", str(demo),
                             "--preset", "tiny", "--experiment", "smoke"],

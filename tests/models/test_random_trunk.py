@@ -7,13 +7,18 @@ from roar_lab.pretrain import describe, pretrain
 from .conftest import make_model
 
 
-def _trunk_weights(tmp_path, name: str, seed: int) -> dict:
+def _trunk(tmp_path, name: str, seed: int, image_downscale: int = 2):
     out = tmp_path / f"{name}.pt"
     summary = pretrain(tmp_path / "no_episodes_needed", out, steps=0, batch_size=4, lr=1e-3,
-                       seed=seed)
-    assert summary == {"steps": 0, "image_downscale": 2, "train_loss": None, "heldout_r2": None}
+                       seed=seed, image_downscale=image_downscale)
+    assert summary == {"steps": 0, "image_downscale": image_downscale, "train_loss": None,
+                       "heldout_r2": None}
     assert out.with_suffix(".json").exists()
-    return make_model("roar", {}, trunk_checkpoint=str(out)).camera_trunk.state_dict()
+    return make_model("roar", {}, trunk_checkpoint=str(out)).camera_trunk
+
+
+def _trunk_weights(tmp_path, name: str, seed: int) -> dict:
+    return _trunk(tmp_path, name, seed).state_dict()
 
 
 def test_a_random_trunk_is_fixed_by_its_seed_and_loads_into_the_models(tmp_path):
@@ -23,3 +28,9 @@ def test_a_random_trunk_is_fixed_by_its_seed_and_loads_into_the_models(tmp_path)
     assert not torch.equal(first["features.conv1.weight"], other["features.conv1.weight"])
     assert describe({"steps": 0, "image_downscale": 2, "train_loss": None, "heldout_r2": None}) == \
         "a seeded random trunk (not trained), half resolution"
+
+
+def test_a_random_trunk_takes_the_resolution_asked_for(tmp_path):
+    assert _trunk(tmp_path, "half", 0).downscale == 2
+    full = _trunk(tmp_path, "full", 0, image_downscale=1)
+    assert full.downscale == 1 and full.conv.stride == (2, 2)

@@ -102,7 +102,8 @@ class DataPaths:
     trunk: Path
 
 
-def prepare_data(paths: DataPaths, preset: str, seed: int, pretrain_steps: int) -> None:
+def prepare_data(paths: DataPaths, preset: str, seed: int, pretrain_steps: int,
+                 image_downscale: int) -> None:
     """Simulate ROS 1 bags, convert and label them, pretrain the shared camera trunk."""
     run_stage("simulate", "data_tools.simulate", "--preset", preset, "--seed", str(seed),
               "--format", "rosbag1", "--out", str(paths.logs), "--quiet")
@@ -111,7 +112,8 @@ def prepare_data(paths: DataPaths, preset: str, seed: int, pretrain_steps: int) 
     run_stage("label", "roar_lab.label", str(paths.episodes))
     if not paths.trunk.exists():
         run_stage("pretrain camera trunk", "roar_lab.pretrain", "--episodes", str(paths.episodes),
-                  "--out", str(paths.trunk), "--steps", str(pretrain_steps), "--seed", str(seed))
+                  "--out", str(paths.trunk), "--steps", str(pretrain_steps), "--seed", str(seed),
+                  "--image-downscale", str(image_downscale))
 
 
 @dataclass
@@ -136,7 +138,7 @@ class Workspace:
         """Make the data (once per workspace; the stages skip what earlier runs made)."""
         if not self.prepared:
             prepare_data(self.data, self.scale.simulator_preset, self.scale.simulator_seed,
-                         self.scale.pretrain_steps)
+                         self.scale.pretrain_steps, self.scale.pretrain_image_downscale)
             self.prepared = True
 
     def output(self, name: str) -> Path:
