@@ -7,7 +7,8 @@
 simulator:
   preset: cpu
   seed: 0
-pretrain_steps: 600  # the camera trunk at half resolution, about 14 min (docs/training.md)
+pretrain_steps: 600  # about 14 min at half resolution (docs/training.md)
+pretrain_image_downscale: 2  # 2x2-averaged images: four times cheaper than full resolution
 seeds: 5
 jobs: 2  # two single-threaded training processes, one per core
 train_overrides: [experiment=demo, trainer.max_epochs=12, data.num_workers=0, callbacks=none]

@@ -3,6 +3,7 @@ simulator:
   preset: tiny
   seed: 0
 pretrain_steps: 0  # a seeded random trunk: nothing to learn from in a minute
+pretrain_image_downscale: 2  # at half resolution (docs/training.md)
 seeds: 1
 jobs: 1  # training processes at once
 train_overrides: [experiment=smoke, callbacks=none]

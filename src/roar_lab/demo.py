@@ -23,7 +23,6 @@ from roar_lab.experiments.runs import read_run
 from roar_lab.experiments.workspace import (DataPaths, Stage, StageFailed, build_feature_cache,
                                             prepare_data, run_stages_at_once)
 from roar_lab.logs import add_logging_flags, configure_from_args
-from roar_lab.models.resnet import IMAGE_DOWNSCALES
 
 MODELS = ("roar", "paad")
 
@@ -36,8 +35,6 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--pretrain-steps", type=int, default=0,
                         help="visual-navigation pretraining steps of the camera trunk (default 0: "
                              "a seeded random trunk)")
-    parser.add_argument("--image-downscale", type=int, choices=IMAGE_DOWNSCALES, default=2,
-                        help="the camera trunk's input resolution: 2 half (default), 1 full")
     parser.add_argument("--experiment", default="demo", help="conf/experiment/ preset for training")
     add_logging_flags(parser)
     args = parser.parse_args(argv)
@@ -62,7 +59,7 @@ def prepare_and_train(out: Path, args: argparse.Namespace) -> Path:
     """Data, trunk and feature cache, then ROAR and PAAD side by side; returns the runs folder."""
     episodes, trunk = out / "episodes", out / "trunk.pt"
     prepare_data(DataPaths(logs=out / "logs", episodes=episodes, trunk=trunk), args.preset,
-                 args.seed, args.pretrain_steps, args.image_downscale)
+                 args.seed, args.pretrain_steps)
     runs = out / "runs"
     pending = [model for model in MODELS if not (runs / model / "scores.json").exists()]
     if pending:

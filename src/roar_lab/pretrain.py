@@ -105,8 +105,6 @@ class VisNavTask(Module):
 
     def configure_optimizers(self):
         optimizer = torch.optim.Adam(self.net.parameters(), lr=self.lr)
-        if not self.steps:
-            return optimizer
         schedule = torch.optim.lr_scheduler.OneCycleLR(optimizer, max_lr=self.lr, total_steps=self.steps)
         return {"optimizer": optimizer, "lr_scheduler": {"scheduler": schedule, "interval": "step"}}
 
@@ -140,7 +138,7 @@ def heldout_r2(net: VisNavNet, test: TruthFrames, train: TruthFrames, frames: in
 
 
 def pretrain(episodes: Path, out: Path, steps: int, batch_size: int, lr: float, seed: int,
-             image_downscale: int = 2, colour_jitter_p: float = 0.5, workers: int = 0,
+             image_downscale: int, colour_jitter_p: float, workers: int = 0,
              eval_frames: int = 300) -> dict:
     """Train for `steps` optimiser steps; writes the trunk file and its `.json` summary (returned):
     the final training loss (mean squared error of the standardised targets: 1.0 is what

@@ -6,6 +6,7 @@ from roar_lab.experiments.scale import load_scale, scale_from_yaml, scale_names
 
 SMOKE = """simulator: {preset: tiny, seed: 0}
 pretrain_steps: 0
+pretrain_image_downscale: 2
 seeds: 1
 jobs: 1
 train_overrides: [experiment=smoke]

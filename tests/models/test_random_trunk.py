@@ -10,7 +10,7 @@ from .conftest import make_model
 def _trunk(tmp_path, name: str, seed: int, image_downscale: int = 2):
     out = tmp_path / f"{name}.pt"
     summary = pretrain(tmp_path / "no_episodes_needed", out, steps=0, batch_size=4, lr=1e-3,
-                       seed=seed, image_downscale=image_downscale)
+                       seed=seed, image_downscale=image_downscale, colour_jitter_p=0.5)
     assert summary == {"steps": 0, "image_downscale": image_downscale, "train_loss": None,
                        "heldout_r2": None}
     assert out.with_suffix(".json").exists()

@@ -39,7 +39,7 @@ class Scale:
     name: str = ""  # the file's name
     simulator: SimulatorSettings = field(default_factory=SimulatorSettings)
     pretrain_steps: int = MISSING
-    pretrain_image_downscale: int = 2  # the trunk at half resolution (docs/training.md); 1: full
+    pretrain_image_downscale: int = MISSING  # 2: the trunk at half resolution; 1: full
     seeds: int = MISSING
     jobs: int = MISSING
     train_overrides: list[str] = MISSING

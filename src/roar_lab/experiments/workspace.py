@@ -103,17 +103,19 @@ class DataPaths:
 
 
 def prepare_data(paths: DataPaths, preset: str, seed: int, pretrain_steps: int,
-                 image_downscale: int) -> None:
-    """Simulate ROS 1 bags, convert and label them, pretrain the shared camera trunk."""
+                 image_downscale: int | None = None) -> None:
+    """Simulate ROS 1 bags, convert and label them, pretrain the shared camera trunk (at
+    `image_downscale`, or the pretrain command's default resolution)."""
     run_stage("simulate", "data_tools.simulate", "--preset", preset, "--seed", str(seed),
               "--format", "rosbag1", "--out", str(paths.logs), "--quiet")
     run_stage("convert", "data_tools.convert", "--format", "rosbag1", "--out", str(paths.episodes),
               str(paths.logs))
     run_stage("label", "roar_lab.label", str(paths.episodes))
     if not paths.trunk.exists():
+        resolution = [] if image_downscale is None else ["--image-downscale", str(image_downscale)]
         run_stage("pretrain camera trunk", "roar_lab.pretrain", "--episodes", str(paths.episodes),
                   "--out", str(paths.trunk), "--steps", str(pretrain_steps), "--seed", str(seed),
-                  "--image-downscale", str(image_downscale))
+                  *resolution)
 
 
 @dataclass
