@@ -7,7 +7,7 @@
 simulator:
   preset: cpu
   seed: 0
-pretrain_steps: 600  # about 14 min at half resolution (docs/training.md)
+pretrain_steps: 1200  # batches of 16: about 12.5 min at half resolution (docs/training.md)
 pretrain_image_downscale: 2  # 2x2-averaged images: four times cheaper than full resolution
 seeds: 5
 jobs: 2  # two single-threaded training processes, one per core

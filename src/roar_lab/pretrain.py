@@ -1,4 +1,4 @@
-"""python -m roar_lab.pretrain --episodes DIR --out trunk.pt [--steps 600] ...
+"""python -m roar_lab.pretrain --episodes DIR --out trunk.pt [--steps 1200] ...
 
 Pretrains the camera trunk on the visual-navigation task (PAAD reference): regress the robot's heading
 relative to the row and its distance ratio (lateral position) from one image, with the reference's
@@ -189,8 +189,8 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="python -m roar_lab.pretrain", description=__doc__)
     parser.add_argument("--episodes", type=Path, required=True)
     parser.add_argument("--out", type=Path, required=True, help="trunk weights file to write")
-    parser.add_argument("--steps", type=non_negative_int, default=600)
-    parser.add_argument("--batch-size", type=positive_int, default=32)
+    parser.add_argument("--steps", type=non_negative_int, default=1200)
+    parser.add_argument("--batch-size", type=positive_int, default=16)
     parser.add_argument("--lr", type=positive_float, default=0.001, help="peak of the one-cycle schedule")
     parser.add_argument("--image-downscale", type=int, choices=IMAGE_DOWNSCALES, default=2,
                         help="2: the trunk sees the image at half resolution (120 x 160); 1: full")
