@@ -1,9 +1,11 @@
 # python -m roar_lab.experiments NAME --scale cpu : the simulator's `cpu` preset on 2 CPU cores
 # with the feature cache. Every model and 5 seeds; fewer frames (4,800 training, 2,400 test, about
-# a sixth of the paper's) and epochs (12 instead of 50, on overlapping windows) than the paper.
-# Tables I and III are 45 runs; on the simulator's version 2 a ROAR-sized run of 12 epochs takes
-# 8-10 min on one core and a PAAD run 11, so both tables need about 3.3 h on 2 cores
-# (experiments/README.md).
+# a sixth of the paper's) and epochs (12 instead of 50) than the paper, and windows of 16 frames
+# every 4 (the paper: 8, non-overlapping): on 8-frame windows ROAR's state, carried over whole
+# test episodes, turned unstable in 2 of 3 seeds (docs/training.md, "Learning diagnosis").
+# Tables I and III are 45 runs; a ROAR run of 12 epochs on 8-frame windows took 8-10 min on one
+# core and a PAAD run 11 (about 3.3 h for both tables on 2 cores); on 16-frame windows a ROAR or
+# PAAD run took 11 min with another beside it (experiments/README.md).
 simulator:
   preset: cpu
   seed: 0
@@ -11,7 +13,8 @@ pretrain_steps: 1200  # batches of 16: about 12.5 min at half resolution (docs/t
 pretrain_image_downscale: 2  # 2x2-averaged images: four times cheaper than full resolution
 seeds: 5
 jobs: 2  # two single-threaded training processes, one per core
-train_overrides: [experiment=demo, trainer.max_epochs=12, data.num_workers=0, callbacks=none]
+train_overrides: [experiment=demo, trainer.max_epochs=12, data.num_workers=0, callbacks=none,
+                  data.window_length=16, data.window_stride=4]
 bootstrap_draws: 1000  # resamples of test episodes and seeds behind each 95 % interval
 inference:
   warmup: 10
