@@ -181,8 +181,8 @@ def describe(summary: dict) -> str:
     measured = (f"held-out R² heading {r2['heading_rad']:.3f}, distance ratio "
                 f"{r2['distance_ratio']:.3f} ({r2['frames']} test frames)") if r2 \
         else "held-out R² not measured (no test frames with ground truth)"
-    return (f"{summary['steps']} steps at {resolution} resolution, training loss {summary['train_loss']:.3f} (standardised "
-            f"MSE, 1 = predicting the mean); {measured}")
+    return (f"{summary['steps']} steps at {resolution} resolution, training loss "
+            f"{summary['train_loss']:.3f} (standardised MSE, 1 = predicting the mean); {measured}")
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -191,7 +191,8 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--out", type=Path, required=True, help="trunk weights file to write")
     parser.add_argument("--steps", type=non_negative_int, default=1200)
     parser.add_argument("--batch-size", type=positive_int, default=16)
-    parser.add_argument("--lr", type=positive_float, default=0.001, help="peak of the one-cycle schedule")
+    parser.add_argument("--lr", type=positive_float, default=0.001,
+                        help="peak of the one-cycle schedule")
     parser.add_argument("--image-downscale", type=int, choices=IMAGE_DOWNSCALES, default=2,
                         help="2: the trunk sees the image at half resolution (120 x 160); 1: full")
     parser.add_argument("--colour-jitter-p", type=probability, default=0.5,
