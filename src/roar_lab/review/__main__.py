@@ -13,6 +13,8 @@ from __future__ import annotations
 import argparse
 from contextlib import nullcontext
 
+import rerun as rr
+
 from roar_lab.argtypes import non_negative_int, port_number, positive_int
 from roar_lab.data.episode import EpisodeReader
 from roar_lab.detect.flags import add_flags, from_flags
@@ -114,6 +116,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"recording: {args.out}", flush=True)
         if args.serve:
             serve_until_interrupted(viewer)
+            # The recording is flushed and disconnected; rerun's at-exit flush could otherwise wait
+            # without end on the gRPC sink of the viewer that is about to stop (a known SDK hang).
+            rr.unregister_shutdown()
     return 0
 
 
