@@ -11,9 +11,9 @@ failures, false alarms, misses and occlusions, ranked by error, top K of each wi
 from __future__ import annotations
 
 import argparse
+import os
+import sys
 from contextlib import nullcontext
-
-import rerun as rr
 
 from roar_lab.argtypes import non_negative_int, port_number, positive_int
 from roar_lab.data.episode import EpisodeReader
@@ -116,10 +116,18 @@ def main(argv: list[str] | None = None) -> int:
         print(f"recording: {args.out}", flush=True)
         if args.serve:
             serve_until_interrupted(viewer)
-            # The recording is flushed and disconnected; rerun's at-exit flush could otherwise wait
-            # without end on the gRPC sink of the viewer that is about to stop (a known SDK hang).
-            rr.unregister_shutdown()
+    if args.serve:
+        end_after_serving()
     return 0
+
+
+def end_after_serving() -> None:
+    """Exit at once: the recording is flushed and disconnected and the viewer is stopped, and the
+    rerun SDK's teardown of a gRPC sink whose viewer is gone can block the exit without end (a
+    review in the full test suite waited over 120 s after Ctrl-C)."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(0)
 
 
 if __name__ == "__main__":
