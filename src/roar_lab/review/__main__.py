@@ -11,8 +11,6 @@ failures, false alarms, misses and occlusions, ranked by error, top K of each wi
 from __future__ import annotations
 
 import argparse
-import os
-import sys
 from contextlib import nullcontext
 
 from roar_lab.argtypes import non_negative_int, port_number, positive_int
@@ -116,18 +114,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"recording: {args.out}", flush=True)
         if args.serve:
             serve_until_interrupted(viewer)
-    if args.serve:
-        end_after_serving()
     return 0
-
-
-def end_after_serving() -> None:
-    """Exit at once: the recording is flushed and disconnected and the viewer is stopped, and the
-    rerun SDK's teardown of a gRPC sink whose viewer is gone can block the exit without end (a
-    review in the full test suite waited over 120 s after Ctrl-C)."""
-    sys.stdout.flush()
-    sys.stderr.flush()
-    os._exit(0)
 
 
 if __name__ == "__main__":

@@ -119,10 +119,12 @@ def _raise_interrupt(signum, frame) -> None:
 
 
 class stop_on_terminate:
-    """While active, SIGTERM and SIGHUP raise KeyboardInterrupt, so `with` blocks (the viewer's)
-    unwind and stop their children."""
+    """While active, SIGINT, SIGTERM and SIGHUP raise KeyboardInterrupt, so `with` blocks (the
+    viewer's) unwind and stop their children. SIGINT too, because a process started with SIGINT
+    ignored (inherited from its parent, as under some launchers) would not stop on Ctrl-C."""
 
-    SIGNALS = tuple(getattr(signal, name) for name in ("SIGTERM", "SIGHUP") if hasattr(signal, name))
+    SIGNALS = tuple(getattr(signal, name) for name in ("SIGINT", "SIGTERM", "SIGHUP")
+                    if hasattr(signal, name))
 
     def __enter__(self):
         self._previous = {sig: signal.signal(sig, _raise_interrupt) for sig in self.SIGNALS}
