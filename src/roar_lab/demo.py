@@ -4,9 +4,10 @@ Simulates the `demo` preset as ROS 1 bags, converts and labels them, writes the 
 (a seeded random one at half resolution unless `--pretrain-steps N` pretrains it on the
 simulator's visual-navigation ground truth: the few steps that fit here explain nothing and a
 random trunk scored no worse, see docs/training.md), fills the feature cache of that trunk,
-trains ROAR and PAAD side by side (one core each, their output in `runs/MODEL.log`), fits the reference learner (gradient-boosted trees
-on hand-made sensor features, `roar_lab.eval.reference`) on the same training episodes, and prints
-their test PR-AUC and F1 side by side. Every stage is the project's own command, run as a user
+trains ROAR and PAAD side by side (one core each, their output in `runs/MODEL.log`), fits the
+reference learner (gradient-boosted trees on hand-made sensor features,
+`roar_lab.eval.reference`) on the same training episodes, and prints their test PR-AUC and F1
+side by side. Every stage is the project's own command, run as a user
 would; a re-run skips what is finished.
 """
 
