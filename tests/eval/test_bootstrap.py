@@ -3,8 +3,9 @@
 import numpy as np
 import pytest
 
-from roar_lab.eval.bootstrap import (RunScores, bootstrap, bootstrap_rates, compare,
-                                     draw_resamples, format_interval, interval)
+from roar_lab.eval.bootstrap import (RunScores, Spread, bootstrap, bootstrap_rates, compare,
+                                     draw_resamples, every_episode, every_seed, format_interval,
+                                     interval)
 from roar_lab.eval.metrics import average_precision
 
 EPISODES, FRAMES = 30, 40
@@ -83,3 +84,30 @@ def test_rates_resample_whole_episodes_and_skip_empty_ones():
     np.testing.assert_allclose(bootstrap_rates(flags, [episodes, episodes], one_episode), [1.0])
     empty = bootstrap_rates([np.zeros(0)] * 2, [np.zeros(0, int)] * 2, resamples)
     assert np.isnan(empty).all()
+
+
+def test_the_spread_splits_into_episodes_and_seeds_and_projects_to_other_sizes():
+    rng = np.random.default_rng(5)
+    labels = (rng.random((EPISODES * FRAMES, 2)) < 0.1).astype(np.uint8)
+    same_noise = rng.normal(size=labels.shape)
+    copies = [make_run(rng, 1.0, labels=labels, noise=same_noise) for _ in range(3)]
+    resamples = draw_resamples(EPISODES, 3, 300, seed=0)
+    statistics = [average_precision] * 3
+    episode_draws = bootstrap(copies, statistics, every_seed(resamples))
+    seed_draws = bootstrap(copies, statistics, every_episode(resamples))
+    assert np.ptp(seed_draws) == pytest.approx(0.0, abs=1e-12)  # identical seeds: no seed part
+    spread = Spread.from_draws(episode_draws, seed_draws, EPISODES, 3)
+    episodes_part, seeds_part = spread.parts()
+    assert episodes_part > 0.01 and seeds_part == pytest.approx(0.0, abs=1e-9)
+    assert spread.half_width(episodes=4 * EPISODES) == pytest.approx(spread.half_width() / 2)
+    needed = spread.episodes_needed(spread.half_width() / 2, seeds=3)
+    assert needed == pytest.approx(4 * EPISODES, abs=1)
+
+
+def test_more_episodes_cannot_narrow_the_seeds_part():
+    spread = Spread(episode_variance=1e-4, seed_variance=4e-4, episodes=24, seeds=3)
+    assert spread.parts()[1] == pytest.approx(1.96 * 0.02, rel=1e-3)
+    assert spread.episodes_needed(0.03, seeds=3) == float("inf")
+    assert spread.half_width(seeds=12) < spread.half_width()
+    assert np.isfinite(spread.episodes_needed(0.03, seeds=12))
+    assert np.isnan(Spread.from_draws(np.ones(5), np.ones(5), 24, 1).seed_variance)

@@ -99,6 +99,9 @@ def test_table1_from_run_folders_in_the_papers_layout(tmp_path):
     assert "bootstrap over test episodes and seeds" in markdown
     with np.load(tmp_path / "table1_bootstrap.npz") as draws:
         assert draws["ROAR|Average PR-AUC"].shape == (workspace.scale.bootstrap_draws,)
+        assert draws["ROAR|Average PR-AUC|test episodes"].shape == (workspace.scale.bootstrap_draws,)
+        assert draws["ROAR|Average PR-AUC|seeds"].shape == (workspace.scale.bootstrap_draws,)
+        assert draws["ROAR|sizes"][1] == 2  # two seeds
     assert "smoke scale" in markdown and "Machine:" in markdown
     assert (tmp_path / "table1_pr_curves.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
@@ -151,6 +154,31 @@ def test_claims_with_bootstrap_draws_are_paired_and_can_be_unresolved(tmp_path):
     # No Occlusion - ROAR is a constant (width 0); Fixed Occlusion's extra noise is the widest
     assert float(resolution["Smallest half-width"]) == pytest.approx(0.0, abs=1e-9)
     assert float(resolution["Largest half-width"]) == pytest.approx(1.96 * 0.0206, rel=0.1)
+    assert np.isnan(float(resolution["Median part of the seeds"]))  # these draws do not split it
+
+
+def test_the_sizing_projects_the_spread_of_each_pair_to_other_sizes(tmp_path):
+    from roar_lab.experiments import summary
+    rng = np.random.default_rng(1)
+    shared_episodes, shared_seeds = rng.normal(0.5, 0.05, (2, 1000))
+    draws = {}
+    for row, seed_noise in (("No State", 0.0), ("No Occlusion", 0.01), ("ROAR", 0.04)):
+        draws[f"{row}|Average PR-AUC"] = shared_episodes + rng.normal(0, 0.01, 1000)
+        draws[f"{row}|Average PR-AUC|test episodes"] = shared_episodes + rng.normal(0, 0.01, 1000)
+        draws[f"{row}|Average PR-AUC|seeds"] = shared_seeds + rng.normal(0, seed_noise, 1000)
+        draws[f"{row}|sizes"] = np.array([24, 3])
+    np.savez(tmp_path / "table3_bootstrap.npz", **draws)
+    summary.run(Workspace(tmp_path, load_scale("smoke")))
+    resolution, = read_csv(tmp_path / "resolution.csv")
+    assert (resolution["Test episodes"], resolution["Seeds"]) == ("24", "3")
+    assert float(resolution["Median part of the test episodes"]) == pytest.approx(
+        1.96 * 0.01 * np.sqrt(2), rel=0.15)
+    rows = {row["Seeds"]: row for row in read_csv(tmp_path / "sizing.csv")}
+    assert set(rows) == {"1", "2", "3"}  # the smoke scale's 1 seed, twice that, and today's 3
+    column = "Test episodes for 0.03 (median pair)"
+    # the median pair (No Occlusion vs ROAR or No State) has a seeds' part of about 0.04 at 3 seeds
+    assert rows["1"][column] == "never" and rows["3"]["Pairs within 0.03"].endswith("of 3")
+    assert "normal approximation" in (tmp_path / "sizing.md").read_text()
 
 
 def test_multiruns_deal_seeds_over_the_jobs():

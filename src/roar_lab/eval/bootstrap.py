@@ -6,11 +6,16 @@ independent) and the seeds (with replacement), scores every drawn seed's run on 
 episodes and averages over the drawn seeds. Groups scored with the same ``Resamples`` share every
 draw, so the difference of two groups' draws is paired by episode and by seed: its interval says
 whether one model beats the other beyond what another test day or other seeds could change.
+
+The same draws with the seeds or the episodes held fixed split that spread into its two sources,
+so that it can be projected to other numbers of test episodes and seeds (``Spread``): how large a
+test split and how many seeds a difference of a given size needs.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from statistics import NormalDist
 from typing import Callable
 
 import numpy as np
@@ -39,6 +44,69 @@ def draw_resamples(episodes: int, seeds: int, draws: int, seed: int = 0) -> Resa
     rng = np.random.default_rng(seed)
     return Resamples(rng.integers(0, episodes, (draws, episodes)),
                      rng.integers(0, seeds, (draws, seeds)))
+
+
+def every_seed(resamples: Resamples) -> Resamples:
+    """The same episode draws with every seed once: the spread the test episodes alone make."""
+    seeds = resamples.seeds.shape[1]
+    return Resamples(resamples.episodes, np.tile(np.arange(seeds), (resamples.draws, 1)))
+
+
+def every_episode(resamples: Resamples) -> Resamples:
+    """The same seed draws on every test episode once: the spread the seeds alone make."""
+    episodes = resamples.episodes.shape[1]
+    return Resamples(np.tile(np.arange(episodes), (resamples.draws, 1)), resamples.seeds)
+
+
+@dataclass(frozen=True)
+class Spread:
+    """The variance of a bootstrapped mean (or paired difference) from each source: the test
+    episodes (``every_seed`` draws) and the seeds (``every_episode`` draws), at the numbers of
+    episodes and seeds it was drawn from. Each part is a variance of a mean, so it shrinks as
+    1 / n; the bootstrap's plug-in variances are corrected by n / (n - 1)."""
+
+    episode_variance: float
+    seed_variance: float
+    episodes: int
+    seeds: int
+
+    @classmethod
+    def from_draws(cls, episode_draws: np.ndarray, seed_draws: np.ndarray, episodes: int,
+                   seeds: int) -> "Spread":
+        return cls(_unbiased(episode_draws, episodes), _unbiased(seed_draws, seeds), episodes,
+                   seeds)
+
+    def half_width(self, episodes: int | None = None, seeds: int | None = None,
+                   confidence: float = CONFIDENCE) -> float:
+        """The projected half-width of the interval at ``episodes`` test episodes and ``seeds``
+        seeds (default: today's), by the normal approximation."""
+        episodes, seeds = episodes or self.episodes, seeds or self.seeds
+        variance = (self.episode_variance * self.episodes / episodes
+                    + self.seed_variance * self.seeds / seeds)
+        return _z(confidence) * float(np.sqrt(variance))
+
+    def parts(self, confidence: float = CONFIDENCE) -> tuple[float, float]:
+        """The half-widths the test episodes alone and the seeds alone give today."""
+        z = _z(confidence)
+        return z * float(np.sqrt(self.episode_variance)), z * float(np.sqrt(self.seed_variance))
+
+    def episodes_needed(self, half_width: float, seeds: int, confidence: float = CONFIDENCE
+                        ) -> float:
+        """Test episodes at which the projected half-width with ``seeds`` seeds is
+        ``half_width``; inf where the seeds' part alone is wider."""
+        budget = (half_width / _z(confidence)) ** 2 - self.seed_variance * self.seeds / seeds
+        if budget <= 0:
+            return float("inf")
+        return float(np.ceil(self.episode_variance * self.episodes / budget))
+
+
+def _unbiased(draws: np.ndarray, count: int) -> float:
+    variance = float(np.nanvar(np.asarray(draws, dtype=float)))
+    return variance * count / (count - 1) if count > 1 else float("nan")
+
+
+def _z(confidence: float) -> float:
+    return NormalDist().inv_cdf(0.5 + confidence / 2)
 
 
 @dataclass(frozen=True)

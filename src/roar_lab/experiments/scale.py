@@ -44,6 +44,7 @@ class Scale:
     jobs: int = MISSING
     train_overrides: list[str] = MISSING
     bootstrap_draws: int = 1000  # resamples of test episodes and seeds behind every interval
+    resolution_target: float = 0.03  # the difference of mean test PR-AUC a scale should resolve
     inference: InferenceSettings = field(default_factory=InferenceSettings)
     synthetic: SyntheticSettings = field(default_factory=SyntheticSettings)
 

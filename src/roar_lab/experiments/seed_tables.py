@@ -4,7 +4,10 @@ Columns: the mean over seeds of the test PR-AUC, of the F1 at each run's validat
 threshold (the main F1) and of the F1 at 0.5 (the paper's column), each with its 95 % bootstrap
 interval over test episodes and seeds (`roar_lab.eval.bootstrap`), then the best seed's (paper)
 and the spread over seeds. The recipes save every row's bootstrap draws (`NAME_bootstrap.npz`), so
-that the claims compare rows draw by draw, paired by episode and seed.
+that the claims compare rows draw by draw, paired by episode and seed; for the PR-AUC also the
+same draws with the seeds and with the episodes held fixed (keys ending `|test episodes` and
+`|seeds`) and the row's numbers of test episodes and seeds (`ROW|sizes`), from which the summary
+projects what other sizes would resolve (`roar_lab.eval.bootstrap.Spread`).
 """
 
 from __future__ import annotations
@@ -17,7 +20,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from roar_lab.eval.bootstrap import (RunScores, Statistic, bootstrap, draw_resamples,
-                                     format_interval, interval)
+                                     every_episode, every_seed, format_interval, interval)
 from roar_lab.eval.metrics import average_precision, f1_score, precision_recall_curve
 from roar_lab.experiments.aggregate import best_record, summarise
 from roar_lab.experiments.predictions import run_predictions
@@ -28,6 +31,7 @@ METRICS = ("test/pr_auc", "test/f1", "test/f1_at_val_threshold", "test/positive_
 # column -> the runs' score it averages (its interval bootstraps the same score: `_statistics`)
 MEANS = {"Average PR-AUC": "test/pr_auc", "Average F1": "test/f1_at_val_threshold",
          "Average F1 @ 0.5": "test/f1"}
+SPREAD_COLUMN = "Average PR-AUC"  # the mean whose spread is also split by source
 SUMMARY_COLUMNS = [column for mean in MEANS for column in (mean, f"{mean} 95% CI")] + [
     "Best PR-AUC", "Best F1 @ 0.5", "PR-AUC std", "Seeds", "Best seed"]
 
@@ -83,6 +87,7 @@ def seed_table(title: str, groups: list[SeedGroup], label_columns: list[str], dr
             values = bootstrap(group.scores, _statistics(score, group.records), resamples)
             saved[f"{group.name}|{column}"] = values
             cells += [summary.mean[score], format_interval(*interval(values))]
+        saved.update(_spread_draws(group, resamples, episodes))
         table.add(*group.labels, *cells, summary.best["test/pr_auc"], summary.best["test/f1"],
                   summary.std["test/pr_auc"], summary.runs, summary.best_seed)
     if positive_rates:
@@ -92,6 +97,15 @@ def seed_table(title: str, groups: list[SeedGroup], label_columns: list[str], dr
             f"({draws} draws). F1 at each run's validation-tuned threshold, and at 0.5 (paper); "
             f"best = the seed with the highest test PR-AUC (paper).")
     return table, saved
+
+
+def _spread_draws(group: SeedGroup, resamples, episodes: int) -> dict[str, np.ndarray]:
+    """The PR-AUC's draws with the seeds, then the episodes held fixed, and the row's sizes."""
+    statistics = _statistics(MEANS[SPREAD_COLUMN], group.records)
+    key = f"{group.name}|{SPREAD_COLUMN}"
+    return {f"{key}|test episodes": bootstrap(group.scores, statistics, every_seed(resamples)),
+            f"{key}|seeds": bootstrap(group.scores, statistics, every_episode(resamples)),
+            f"{group.name}|sizes": np.array([episodes, len(group.records)])}
 
 
 def best_runs(groups: list[tuple[str, list[RunRecord]]]) -> list[tuple[str, RunRecord]]:

@@ -7,7 +7,9 @@ compared draw by draw, paired by test episode and seed: a claim `holds` or `does
 the 95 % interval of the difference excludes 0, and is `not resolved` when it contains 0. Other
 claims (timings, Fig. 5) compare the table's numbers. A second table says how small a paired
 difference of mean test PR-AUC the runs resolve: the half-widths of those intervals over every
-pair of rows of Tables I and III (`DIR/resolution.md`, `resolution.csv`).
+pair of rows of Tables I and III, split into the parts of the test episodes and of the seeds
+(`DIR/resolution.md`, `resolution.csv`); a third projects them to other numbers of seeds and
+says how many test episodes the scale's `resolution_target` would need (`DIR/sizing.md`, `.csv`).
 """
 
 from __future__ import annotations
@@ -20,14 +22,16 @@ from typing import Callable
 
 import numpy as np
 
-from roar_lab.eval.bootstrap import compare, format_interval, interval
+from roar_lab.eval.bootstrap import Spread, compare, format_interval, interval
 from roar_lab.experiments.reference_runs import NAME as REFERENCE_NAME
 from roar_lab.experiments.report import Table, read_draws, write_tables
+from roar_lab.experiments.scale import Scale
+from roar_lab.experiments.seed_tables import SPREAD_COLUMN
 from roar_lab.experiments.workspace import Workspace
 
 MEANINGFUL_CHANGE = 1e-3  # a score change smaller than this counts as no change
 HOLDS, FAILS, UNRESOLVED = "holds", "does not hold", "not resolved"
-RESOLUTION_TABLES, RESOLUTION_COLUMN = ("table1", "table3"), "Average PR-AUC"
+RESOLUTION_TABLES = ("table1", "table3")
 Check = Callable[[dict, dict], tuple[str, str]]  # (rows by name, draws by "row|column")
 
 
@@ -156,32 +160,97 @@ def run(workspace: Workspace) -> list[Path]:
         table.notes.append(f"Not checked (recipe not run in this folder): "
                            f"{', '.join(sorted(set(missing)))}.")
     written = write_tables(workspace.root, "summary", [table], header=workspace.header("Summary"))
-    resolution = resolution_table(workspace.root)
+    resolution, sizing = resolution_tables(workspace.root, workspace.scale)
     if resolution.rows:
         written += write_tables(workspace.root, "resolution", [resolution],
                                 header=workspace.header("Resolution"))
+    if sizing.rows:
+        written += write_tables(workspace.root, "sizing", [sizing], header=workspace.header("Sizing"))
     return written
 
 
-def resolution_table(root: Path) -> Table:
-    """Half-widths of the 95 % intervals of the paired differences between every two rows' mean
-    test PR-AUC, per table with bootstrap draws: a difference larger than its half-width is
-    resolved."""
-    table = Table("The paired difference of mean test PR-AUC these runs resolve",
+@dataclass(frozen=True)
+class PairSpread:
+    """A pair of rows' paired difference of mean test PR-AUC: today's half-width, and its spread
+    by source (None where the rows' draws do not split it)."""
+
+    half_width: float
+    spread: Spread | None
+
+
+def pair_spreads(draws: dict[str, np.ndarray]) -> list[PairSpread]:
+    """Every pair of rows of one table's draws (``save_draws`` keys)."""
+    rows = sorted(key.split("|")[0] for key in draws if key.endswith(f"|{SPREAD_COLUMN}"))
+    pairs = []
+    for first, second in combinations(rows, 2):
+        difference = draws[f"{first}|{SPREAD_COLUMN}"] - draws[f"{second}|{SPREAD_COLUMN}"]
+        pairs.append(PairSpread(_half_width(difference), _pair_spread(draws, first, second)))
+    return pairs
+
+
+def _pair_spread(draws: dict[str, np.ndarray], first: str, second: str) -> Spread | None:
+    parts = [f"{row}|{SPREAD_COLUMN}|{part}" for part in ("test episodes", "seeds")
+             for row in (first, second)]
+    sizes = [draws.get(f"{row}|sizes") for row in (first, second)]
+    if any(key not in draws for key in parts) or sizes[0] is None or sizes[1] is None \
+            or not np.array_equal(sizes[0], sizes[1]):
+        return None
+    episodes, seeds = (int(size) for size in sizes[0])
+    return Spread.from_draws(draws[parts[0]] - draws[parts[1]], draws[parts[2]] - draws[parts[3]],
+                             episodes, seeds)
+
+
+def resolution_tables(root: Path, scale: Scale) -> tuple[Table, Table]:
+    """How small a paired difference of mean test PR-AUC the runs resolve (half-widths of its 95 %
+    interval over every pair of rows, per table with bootstrap draws), and what
+    ``scale.resolution_target`` would need: projected half-widths at other numbers of seeds and
+    the test episodes that bring the median pair's half-width down to the target."""
+    target = scale.resolution_target
+    today = Table("The paired difference of mean test PR-AUC these runs resolve",
                   ["Table", "Pairs", "Smallest half-width", "Median half-width",
-                   "Largest half-width"])
+                   "Largest half-width", "Median part of the test episodes",
+                   "Median part of the seeds", "Test episodes", "Seeds"])
+    sizing = Table(f"What a difference of {target:.2f} would need (projected from these runs)",
+                   ["Table", "Seeds", "Median half-width, today's test episodes",
+                    f"Pairs within {target:.2f}", f"Test episodes for {target:.2f} (median pair)"])
     for name in RESOLUTION_TABLES:
-        draws = {key.split("|")[0]: values for key, values in read_draws(root, name).items()
-                 if key.endswith(f"|{RESOLUTION_COLUMN}")}
-        widths = [_half_width(draws[a] - draws[b]) for a, b in combinations(sorted(draws), 2)]
-        if widths:
-            table.add(name, len(widths), float(np.min(widths)), float(np.median(widths)),
-                      float(np.max(widths)))
-    table.notes.append("Half-width of the 95 % bootstrap interval of a paired difference (draw "
+        pairs = pair_spreads(read_draws(root, name))
+        if not pairs:
+            continue
+        widths = [pair.half_width for pair in pairs]
+        spreads = [pair.spread for pair in pairs if pair.spread is not None]
+        parts = [spread.parts() for spread in spreads]
+        episodes, seeds = (spreads[0].episodes, spreads[0].seeds) if spreads else ("n/a", "n/a")
+        today.add(name, len(pairs), float(np.min(widths)), float(np.median(widths)),
+                  float(np.max(widths)), _median([part[0] for part in parts]),
+                  _median([part[1] for part in parts]), episodes, seeds)
+        for count in sorted({spreads[0].seeds, scale.seeds, 2 * scale.seeds} if spreads else ()):
+            projected = [spread.half_width(seeds=count) for spread in spreads]
+            needed = [spread.episodes_needed(target, count) for spread in spreads]
+            sizing.add(name, count, _median(projected),
+                       f"{sum(width <= target for width in projected)} of {len(spreads)}",
+                       _episodes(_median(needed)))
+    today.notes.append("Half-width of the 95 % bootstrap interval of a paired difference (draw "
                        "by draw, paired by test episode and seed): two rows whose means differ "
                        "by more than it are told apart (the claims above say holds or does not "
-                       "hold); a smaller difference is not resolved.")
-    return table
+                       "hold); a smaller difference is not resolved. The parts: the half-width "
+                       "the test episodes alone (every seed kept) and the seeds alone (every "
+                       "episode kept) give.")
+    sizing.notes.append("Projection (roar_lab.eval.bootstrap.Spread): the two parts' variances "
+                        "add and shrink as 1 / n in their numbers (normal approximation, plug-in "
+                        "variances corrected by n / (n - 1)); more test episodes cannot narrow "
+                        "the seeds' part (never: the seeds alone are wider than the target).")
+    return today, sizing
+
+
+def _median(values: list[float]) -> float:
+    return float(np.median(values)) if values else float("nan")
+
+
+def _episodes(count: float) -> str:
+    if np.isnan(count):
+        return "n/a"
+    return "never" if np.isinf(count) else str(int(count))
 
 
 def _half_width(draws: np.ndarray) -> float:
