@@ -16,8 +16,8 @@ import sys
 from pathlib import Path
 
 BEGIN, END = "<!-- results:begin -->", "<!-- results:end -->"
-ORDER = ("summary", "resolution", "table1", "table2", "table3", "fig4", "fig5", "occlusion",
-         "curves")
+ORDER = ("summary", "resolution", "sizing", "table1", "table2", "table3", "fig4", "fig5",
+         "occlusion", "curves")
 FIGURES = {"table1": ["table1_pr_curves"], "table3": ["table3_pr_curves"], "fig4": ["fig4"],
            "fig5": ["fig5"], "occlusion": ["occlusion"], "curves": ["curves"]}
 

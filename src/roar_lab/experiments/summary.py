@@ -224,7 +224,8 @@ def resolution_tables(root: Path, scale: Scale) -> tuple[Table, Table]:
         today.add(name, len(pairs), float(np.min(widths)), float(np.median(widths)),
                   float(np.max(widths)), _median([part[0] for part in parts]),
                   _median([part[1] for part in parts]), episodes, seeds)
-        for count in sorted({spreads[0].seeds, scale.seeds, 2 * scale.seeds} if spreads else ()):
+        splittable = spreads and spreads[0].seeds > 1  # one seed: no spread over seeds to scale
+        for count in sorted({spreads[0].seeds, scale.seeds, 2 * scale.seeds} if splittable else ()):
             projected = [spread.half_width(seeds=count) for spread in spreads]
             needed = [spread.episodes_needed(target, count) for spread in spreads]
             sizing.add(name, count, _median(projected),
