@@ -37,9 +37,10 @@ def save_predictions(path: Path, labels, probs, occlusion=None, split: str = "te
              episode_paths=np.array([f"episode{i}.mcap" for i in range((frames + 9) // 10)]))
 
 
-def fabricate_reference_run(root: Path, seed: int, scores: dict, labels, probs) -> Path:
-    """ROOT/reference/seedN as the reference learner leaves it: scores and predictions."""
-    path = root / "reference" / f"seed{seed}"
+def fabricate_reference_run(root: Path, seed: int, scores: dict, labels, probs,
+                            folder: str = "reference") -> Path:
+    """ROOT/FOLDER/seedN as the reference learner leaves it: scores and predictions."""
+    path = root / folder / f"seed{seed}"
     path.mkdir(parents=True)
     (path / "scores.json").write_text(json.dumps(scores))
     save_predictions(path, labels, probs)

@@ -68,6 +68,8 @@ def workspace_with_runs(tmp_path, models, ablations, seeds=2) -> Workspace:
     for seed in range(seeds):
         labels, probs = predictions(seed)
         fabricate_reference_run(tmp_path, seed, scores(0.3, 0.2, 0.25), labels, probs)
+        fabricate_reference_run(tmp_path, seed, scores(0.2, 0.1, 0.15), labels, probs,
+                                "reference_memoryless")
     return workspace
 
 
@@ -83,10 +85,12 @@ def test_table1_from_run_folders_in_the_papers_layout(tmp_path):
                                                "table1_pr_curves.png"}
     rows = read_csv(tmp_path / "table1.csv")
     assert [row["Model"] for row in rows] == ["CNN-LSTM", "IO-ROAR", "NMFNet", "Graph Fusion",
-                                             "PAAD", "ROAR", "Reference (GBM)"]
-    assert [row["Modality"] for row in rows] == ["Image-Only"] * 2 + ["Multi-Modal"] * 5
-    assert float(rows[-1]["Average PR-AUC"]) == pytest.approx(0.3)  # read, not fitted again
-    roar = rows[-2]
+                                             "PAAD", "ROAR", "Reference (GBM)",
+                                             "Reference (GBM, memoryless)"]
+    assert [row["Modality"] for row in rows] == ["Image-Only"] * 2 + ["Multi-Modal"] * 6
+    assert float(rows[-2]["Average PR-AUC"]) == pytest.approx(0.3)  # read, not fitted again
+    assert float(rows[-1]["Average PR-AUC"]) == pytest.approx(0.2)
+    roar = rows[-3]
     assert float(roar["Average PR-AUC"]) == pytest.approx(0.605)
     assert float(roar["Best PR-AUC"]) == pytest.approx(0.61) and roar["Best seed"] == "1"
     assert float(roar["Average F1"]) == pytest.approx(0.605 / 3)  # at the validation threshold
@@ -206,7 +210,8 @@ def test_learning_curve_counts_a_resumed_epoch_once(tmp_path):
 def test_the_reference_row_is_not_one_of_the_models_a_claim_ranks(tmp_path):
     from roar_lab.experiments import summary
     (tmp_path / "table1.csv").write_text(
-        "Model,Average PR-AUC,Average F1\nPAAD,0.3,0.3\nROAR,0.5,0.5\nReference (GBM),0.6,0.6\n")
+        "Model,Average PR-AUC,Average F1\nPAAD,0.3,0.3\nROAR,0.5,0.5\nReference (GBM),0.6,0.6\n"
+        "Reference (GBM, memoryless),0.7,0.7\n")
     summary.run(Workspace(tmp_path, load_scale("smoke")))
     claims = {row["Claim"]: row for row in read_csv(tmp_path / "summary.csv")}
     highest = claims["ROAR has the highest average PR-AUC of the six models"]

@@ -63,6 +63,9 @@ def test_tables_hold_numbers_from_the_runs(smoke_out):
     reference = table1["Reference (GBM)"]  # fitted on the same episodes
     assert 0.0 <= float(reference["Average PR-AUC"]) <= 1.0 and reference["Seeds"] == "1"
     assert (smoke_out / "reference" / "seed0" / "predictions_test.npz").exists()
+    memoryless = table1["Reference (GBM, memoryless)"]
+    assert 0.0 <= float(memoryless["Average PR-AUC"]) <= 1.0
+    assert (smoke_out / "reference_memoryless" / "seed0" / "predictions_test.npz").exists()
     table2 = {row["Model"]: row for row in rows(smoke_out / "table2.csv")}
     assert float(table2["ROAR"]["Parameters (million)"]) == pytest.approx(11.923365)
     assert float(table2["ROAR"]["Inference time (ms)"]) > 0

@@ -1,12 +1,14 @@
-"""Table I's `Reference (GBM)` row: the reference learner on the networks' own episodes.
+"""Table I's reference rows: the reference learner on the networks' own episodes.
 
-For each seed s the reference learner (`roar_lab.eval.reference`, the history variant: trees on
-hand-made sensor features and their changes over the last 1 and 3 frames) is fitted on the
-training episodes of the networks' runs of seed s (the same validation episodes held out), its
-F1 threshold tuned on those validation episodes, and it is scored on the test split.
-`WORK/reference/seedS/` holds `scores.json` (the networks' score names) and its validation and
-test predictions in the networks' format, so the tables read it like a run; a finished seed is
-not fitted again.
+`Reference (GBM)` is the history variant (`roar_lab.eval.reference`: trees on hand-made sensor
+features and their changes over the last 1 and 3 frames), `Reference (GBM, memoryless)` the same
+trees on the current frame's features only: the yardstick for the memoryless networks (PAAD).
+For each seed s a variant is fitted on the training episodes of the networks' runs of seed s
+(the same validation episodes held out), its F1 threshold tuned on those validation episodes,
+and it is scored on the test split. `WORK/reference/seedS/` (history) and
+`WORK/reference_memoryless/seedS/` hold `scores.json` (the networks' score names) and the
+validation and test predictions in the networks' format, so the tables read them like runs; a
+finished seed is not fitted again.
 """
 
 from __future__ import annotations
@@ -28,30 +30,38 @@ from roar_lab.experiments.workspace import Workspace
 
 log = logging.getLogger(__name__)
 NAME = "Reference (GBM)"
+MEMORYLESS_NAME = "Reference (GBM, memoryless)"
+NAMES = {"history": NAME, "memoryless": MEMORYLESS_NAME}  # by roar_lab.eval.reference variant
 MODEL_KEY = "reference_gbm"
 
 
-def reference_dir(workspace: Workspace, seed: int) -> Path:
-    return workspace.root / "reference" / f"seed{seed}"
+def reference_dir(workspace: Workspace, seed: int, variant: str = "history") -> Path:
+    folder = "reference" if variant == "history" else f"reference_{variant}"
+    return workspace.root / folder / f"seed{seed}"
 
 
-def ensure_reference_runs(workspace: Workspace, network_runs: list[RunRecord]) -> list[RunRecord]:
-    """One reference run per seed of ``network_runs`` (fitted where not finished), seed order."""
+def ensure_reference_runs(workspace: Workspace, network_runs: list[RunRecord],
+                          variant: str = "history",
+                          features: dict[Path, EpisodeFeatures] | None = None) -> list[RunRecord]:
+    """One reference run of ``variant`` per seed of ``network_runs`` (fitted where not finished),
+    in seed order; ``features`` caches the episodes' features between calls."""
     by_seed = {record.key.seed: record for record in network_runs}
-    features: dict[Path, EpisodeFeatures] = {}
+    features = {} if features is None else features
     records = []
     for seed, network in sorted(by_seed.items()):
-        folder = reference_dir(workspace, seed)
+        folder = reference_dir(workspace, seed, variant)
         if not (folder / "scores.json").exists():
-            fit_reference_run(network, seed, folder, features)
-        records.append(RunRecord(RunKey(MODEL_KEY, "none", seed), folder,
+            fit_reference_run(network, seed, folder, features, variant)
+        key = MODEL_KEY if variant == "history" else f"{MODEL_KEY}_{variant}"
+        records.append(RunRecord(RunKey(key, "none", seed), folder,
                                  json.loads((folder / "scores.json").read_text())))
     return records
 
 
 def fit_reference_run(network: RunRecord, seed: int, folder: Path,
-                      features: dict[Path, EpisodeFeatures]) -> None:
-    """Fit on ``network``'s training episodes; write its predictions and scores to ``folder``."""
+                      features: dict[Path, EpisodeFeatures], variant: str = "history") -> None:
+    """Fit ``variant`` on ``network``'s training episodes; write its predictions and scores to
+    ``folder``."""
     cfg = run_config(network)
     infos = [read_episode_info(path) for path in list_episodes(cfg.data.root)]
     train, val = split_validation([info for info in infos if info.split == "train"],
@@ -60,7 +70,7 @@ def fit_reference_run(network: RunRecord, seed: int, folder: Path,
               "test": [info.path for info in infos if info.split == "test"]}
     for path in (path for paths in splits.values() for path in paths if path not in features):
         features[path] = episode_features(path)
-    learner = ReferenceLearner(variant="history", seed=seed)
+    learner = ReferenceLearner(variant=variant, seed=seed)
     learner.fit([features[path] for path in splits["train"]])
     predictions = {split: _predict(learner, splits[split], features) for split in ("val", "test")}
     for split, prediction in predictions.items():
@@ -75,7 +85,7 @@ def fit_reference_run(network: RunRecord, seed: int, folder: Path,
         "test/f1": f1_score(test.failure_labels, test.failure_probs, 0.5),
         "test/f1_at_val_threshold": f1_score(test.failure_labels, test.failure_probs, threshold),
         "test/positive_rate": float(np.mean(test.failure_labels))})
-    log.info(f"== {NAME} seed {seed}: test PR-AUC {test_pr_auc:.3f}")
+    log.info(f"== {NAMES[variant]} seed {seed}: test PR-AUC {test_pr_auc:.3f}")
 
 
 def _predict(learner: ReferenceLearner, paths: list[Path],

@@ -23,7 +23,7 @@ from typing import Callable
 import numpy as np
 
 from roar_lab.eval.bootstrap import Spread, compare, format_interval, interval
-from roar_lab.experiments.reference_runs import NAME as REFERENCE_NAME
+from roar_lab.experiments.reference_runs import NAMES as REFERENCE_NAMES
 from roar_lab.experiments.report import Table, read_draws, write_tables
 from roar_lab.experiments.scale import Scale
 from roar_lab.experiments.seed_tables import SPREAD_COLUMN
@@ -76,7 +76,8 @@ def _highest(name: str, column: str) -> Check:
     """The verdict on "name is highest of the table's models" (the reference learner's row is
     a yardstick, not one of the paper's models)."""
     def check(rows: dict, draws: dict) -> tuple[str, str]:
-        values = {key: float(row[column]) for key, row in rows.items() if key != REFERENCE_NAME}
+        values = {key: float(row[column]) for key, row in rows.items()
+                  if key not in REFERENCE_NAMES.values()}
         best = max(values, key=values.get)
         numbers = f"highest: {best} {values[best]:.3f}; {name} {values[name]:.3f}"
         verdicts = [_paired(name, other, column, draws, 1) for other in values if other != name]
