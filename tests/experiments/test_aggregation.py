@@ -86,7 +86,7 @@ def test_table1_from_run_folders_in_the_papers_layout(tmp_path):
     rows = read_csv(tmp_path / "table1.csv")
     assert [row["Model"] for row in rows] == ["CNN-LSTM", "IO-ROAR", "NMFNet", "Graph Fusion",
                                              "PAAD", "ROAR", "Reference (GBM)",
-                                             "Reference (GBM, memoryless)"]
+                                             "Reference (memoryless GBM)"]
     assert [row["Modality"] for row in rows] == ["Image-Only"] * 2 + ["Multi-Modal"] * 6
     assert float(rows[-2]["Average PR-AUC"]) == pytest.approx(0.3)  # read, not fitted again
     assert float(rows[-1]["Average PR-AUC"]) == pytest.approx(0.2)
@@ -102,9 +102,8 @@ def test_table1_from_run_folders_in_the_papers_layout(tmp_path):
     assert "| ROAR | Multi-Modal | 0.605 | [" in markdown and "| 0.610 | 0.305 |" in markdown
     assert "bootstrap over test episodes and seeds" in markdown
     with np.load(tmp_path / "table1_bootstrap.npz") as draws:
-        assert draws["ROAR|Average PR-AUC"].shape == (workspace.scale.bootstrap_draws,)
-        assert draws["ROAR|Average PR-AUC|test episodes"].shape == (workspace.scale.bootstrap_draws,)
-        assert draws["ROAR|Average PR-AUC|seeds"].shape == (workspace.scale.bootstrap_draws,)
+        for key in ("", "|test episodes", "|seeds"):
+            assert draws[f"ROAR|Average PR-AUC{key}"].shape == (workspace.scale.bootstrap_draws,)
         assert draws["ROAR|sizes"][1] == 2  # two seeds
     assert "smoke scale" in markdown and "Machine:" in markdown
     assert (tmp_path / "table1_pr_curves.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
@@ -178,7 +177,7 @@ def test_the_sizing_projects_the_spread_of_each_pair_to_other_sizes(tmp_path):
     assert float(resolution["Median part of the test episodes"]) == pytest.approx(
         1.96 * 0.01 * np.sqrt(2), rel=0.15)
     rows = {row["Seeds"]: row for row in read_csv(tmp_path / "sizing.csv")}
-    assert set(rows) == {"1", "2", "3"}  # the smoke scale's 1 seed, twice that, and today's 3
+    assert set(rows) == {"1", "3", "6", "12"}  # the smoke scale's 1 seed; today's 3, x2, x4
     column = "Test episodes for 0.03 (median pair)"
     # the median pair (No Occlusion vs ROAR or No State) has a seeds' part of about 0.04 at 3 seeds
     assert rows["1"][column] == "never" and rows["3"]["Pairs within 0.03"].endswith("of 3")
@@ -211,7 +210,7 @@ def test_the_reference_row_is_not_one_of_the_models_a_claim_ranks(tmp_path):
     from roar_lab.experiments import summary
     (tmp_path / "table1.csv").write_text(
         "Model,Average PR-AUC,Average F1\nPAAD,0.3,0.3\nROAR,0.5,0.5\nReference (GBM),0.6,0.6\n"
-        "Reference (GBM, memoryless),0.7,0.7\n")
+        "Reference (memoryless GBM),0.7,0.7\n")
     summary.run(Workspace(tmp_path, load_scale("smoke")))
     claims = {row["Claim"]: row for row in read_csv(tmp_path / "summary.csv")}
     highest = claims["ROAR has the highest average PR-AUC of the six models"]

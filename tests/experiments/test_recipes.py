@@ -63,7 +63,7 @@ def test_tables_hold_numbers_from_the_runs(smoke_out):
     reference = table1["Reference (GBM)"]  # fitted on the same episodes
     assert 0.0 <= float(reference["Average PR-AUC"]) <= 1.0 and reference["Seeds"] == "1"
     assert (smoke_out / "reference" / "seed0" / "predictions_test.npz").exists()
-    memoryless = table1["Reference (GBM, memoryless)"]
+    memoryless = table1["Reference (memoryless GBM)"]
     assert 0.0 <= float(memoryless["Average PR-AUC"]) <= 1.0
     assert (smoke_out / "reference_memoryless" / "seed0" / "predictions_test.npz").exists()
     table2 = {row["Model"]: row for row in rows(smoke_out / "table2.csv")}
@@ -81,7 +81,8 @@ def test_tables_hold_numbers_from_the_runs(smoke_out):
     assert "validation recall of 0.6" in (smoke_out / "occlusion.md").read_text()
     for name in ("table1", "table3", "occlusion"):
         with np.load(smoke_out / f"{name}_bootstrap.npz") as draws:
-            assert draws.files and all(len(draws[key]) == 200 for key in draws.files)
+            assert draws.files and all(len(draws[key]) == 200 for key in draws.files
+                                       if not key.endswith("|sizes"))
 
 
 def test_occlusion_thresholds_give_every_model_the_same_validation_recall(smoke_out):

@@ -1,7 +1,7 @@
 """Table I's reference rows: the reference learner on the networks' own episodes.
 
 `Reference (GBM)` is the history variant (`roar_lab.eval.reference`: trees on hand-made sensor
-features and their changes over the last 1 and 3 frames), `Reference (GBM, memoryless)` the same
+features and their changes over the last 1 and 3 frames), `Reference (memoryless GBM)` the same
 trees on the current frame's features only: the yardstick for the memoryless networks (PAAD).
 For each seed s a variant is fitted on the training episodes of the networks' runs of seed s
 (the same validation episodes held out), its F1 threshold tuned on those validation episodes,
@@ -30,7 +30,7 @@ from roar_lab.experiments.workspace import Workspace
 
 log = logging.getLogger(__name__)
 NAME = "Reference (GBM)"
-MEMORYLESS_NAME = "Reference (GBM, memoryless)"
+MEMORYLESS_NAME = "Reference (memoryless GBM)"
 NAMES = {"history": NAME, "memoryless": MEMORYLESS_NAME}  # by roar_lab.eval.reference variant
 MODEL_KEY = "reference_gbm"
 

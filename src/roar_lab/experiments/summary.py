@@ -166,7 +166,8 @@ def run(workspace: Workspace) -> list[Path]:
         written += write_tables(workspace.root, "resolution", [resolution],
                                 header=workspace.header("Resolution"))
     if sizing.rows:
-        written += write_tables(workspace.root, "sizing", [sizing], header=workspace.header("Sizing"))
+        written += write_tables(workspace.root, "sizing", [sizing],
+                                header=workspace.header("Sizing"))
     return written
 
 
@@ -204,8 +205,9 @@ def _pair_spread(draws: dict[str, np.ndarray], first: str, second: str) -> Sprea
 def resolution_tables(root: Path, scale: Scale) -> tuple[Table, Table]:
     """How small a paired difference of mean test PR-AUC the runs resolve (half-widths of its 95 %
     interval over every pair of rows, per table with bootstrap draws), and what
-    ``scale.resolution_target`` would need: projected half-widths at other numbers of seeds and
-    the test episodes that bring the median pair's half-width down to the target."""
+    ``scale.resolution_target`` would need: projected half-widths at today's number of seeds,
+    twice and four times as many and the scale's, and the test episodes that bring the median
+    pair's half-width down to the target."""
     target = scale.resolution_target
     today = Table("The paired difference of mean test PR-AUC these runs resolve",
                   ["Table", "Pairs", "Smallest half-width", "Median half-width",
@@ -226,7 +228,9 @@ def resolution_tables(root: Path, scale: Scale) -> tuple[Table, Table]:
                   float(np.max(widths)), _median([part[0] for part in parts]),
                   _median([part[1] for part in parts]), episodes, seeds)
         splittable = spreads and spreads[0].seeds > 1  # one seed: no spread over seeds to scale
-        for count in sorted({spreads[0].seeds, scale.seeds, 2 * scale.seeds} if splittable else ()):
+        today_seeds = spreads[0].seeds if splittable else 0
+        for count in sorted({today_seeds, 2 * today_seeds, 4 * today_seeds, scale.seeds}
+                            if splittable else ()):
             projected = [spread.half_width(seeds=count) for spread in spreads]
             needed = [spread.episodes_needed(target, count) for spread in spreads]
             sizing.add(name, count, _median(projected),
