@@ -3,9 +3,9 @@
 # a sixth of the paper's) and epochs (12 instead of 50) than the paper, and windows of 16 frames
 # every 4 (the paper: 8, non-overlapping): on 8-frame windows ROAR's state, carried over whole
 # test episodes, turned unstable in 2 of 3 seeds (docs/training.md, "Learning diagnosis").
-# Tables I and III are 45 runs; a ROAR run of 12 epochs on 8-frame windows took 8-10 min on one
-# core and a PAAD run 11 (about 3.3 h for both tables on 2 cores); on 16-frame windows a ROAR or
-# PAAD run took 11 min with another beside it (experiments/README.md).
+# Tables I and III are 45 runs; on 16-frame windows a ROAR, PAAD, IO-ROAR or Graph Fusion run
+# takes 11.5-13 min with another beside it, CNN-LSTM and NMFNet 1 min: about 2.3 h for Table I
+# and 1.5 h for Table III on 2 cores (experiments/README.md).
 simulator:
   preset: cpu
   seed: 0
