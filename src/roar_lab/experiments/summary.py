@@ -227,15 +227,8 @@ def resolution_tables(root: Path, scale: Scale) -> tuple[Table, Table]:
         today.add(name, len(pairs), float(np.min(widths)), float(np.median(widths)),
                   float(np.max(widths)), _median([part[0] for part in parts]),
                   _median([part[1] for part in parts]), episodes, seeds)
-        splittable = spreads and spreads[0].seeds > 1  # one seed: no spread over seeds to scale
-        today_seeds = spreads[0].seeds if splittable else 0
-        for count in sorted({today_seeds, 2 * today_seeds, 4 * today_seeds, scale.seeds}
-                            if splittable else ()):
-            projected = [spread.half_width(seeds=count) for spread in spreads]
-            needed = [spread.episodes_needed(target, count) for spread in spreads]
-            sizing.add(name, count, _median(projected),
-                       f"{sum(width <= target for width in projected)} of {len(spreads)}",
-                       _episodes(_median(needed)))
+        if spreads and spreads[0].seeds > 1:  # one seed: no spread over seeds to project
+            add_sizing_rows(sizing, name, spreads, target, scale.seeds)
     today.notes.append("Half-width of the 95 % bootstrap interval of a paired difference (draw "
                        "by draw, paired by test episode and seed): two rows whose means differ "
                        "by more than it are told apart (the claims above say holds or does not "
@@ -247,6 +240,18 @@ def resolution_tables(root: Path, scale: Scale) -> tuple[Table, Table]:
                         "variances corrected by n / (n - 1)); more test episodes cannot narrow "
                         "the seeds' part (never: the seeds alone are wider than the target).")
     return today, sizing
+
+
+def add_sizing_rows(sizing: Table, name: str, spreads: list[Spread], target: float,
+                    scale_seeds: int) -> None:
+    """Rows at today's seeds, twice and four times as many, and the scale's."""
+    seeds = spreads[0].seeds
+    for count in sorted({seeds, 2 * seeds, 4 * seeds, scale_seeds}):
+        projected = [spread.half_width(seeds=count) for spread in spreads]
+        needed = [spread.episodes_needed(target, count) for spread in spreads]
+        sizing.add(name, count, _median(projected),
+                   f"{sum(width <= target for width in projected)} of {len(spreads)}",
+                   _episodes(_median(needed)))
 
 
 def _median(values: list[float]) -> float:
