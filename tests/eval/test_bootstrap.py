@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from roar_lab.eval.bootstrap import (RunScores, Spread, bootstrap, bootstrap_rates, compare,
-                                     draw_resamples, every_episode, every_seed, format_interval,
-                                     interval)
+from roar_lab.eval.bootstrap import (RunScores, Spread, bootstrap, bootstrap_rates,
+                                     bootstrap_seeds, compare, draw_resamples, every_seed,
+                                     format_interval, interval)
 from roar_lab.eval.metrics import average_precision
 
 EPISODES, FRAMES = 30, 40
@@ -94,7 +94,7 @@ def test_the_spread_splits_into_episodes_and_seeds_and_projects_to_other_sizes()
     resamples = draw_resamples(EPISODES, 3, 300, seed=0)
     statistics = [average_precision] * 3
     episode_draws = bootstrap(copies, statistics, every_seed(resamples))
-    seed_draws = bootstrap(copies, statistics, every_episode(resamples))
+    seed_draws = bootstrap_seeds(copies, statistics, resamples)
     assert np.ptp(seed_draws) == pytest.approx(0.0, abs=1e-12)  # identical seeds: no seed part
     spread = Spread.from_draws(episode_draws, seed_draws, EPISODES, 3)
     episodes_part, seeds_part = spread.parts()

@@ -52,16 +52,10 @@ def every_seed(resamples: Resamples) -> Resamples:
     return Resamples(resamples.episodes, np.tile(np.arange(seeds), (resamples.draws, 1)))
 
 
-def every_episode(resamples: Resamples) -> Resamples:
-    """The same seed draws on every test episode once: the spread the seeds alone make."""
-    episodes = resamples.episodes.shape[1]
-    return Resamples(np.tile(np.arange(episodes), (resamples.draws, 1)), resamples.seeds)
-
-
 @dataclass(frozen=True)
 class Spread:
     """The variance of a bootstrapped mean (or paired difference) from each source: the test
-    episodes (``every_seed`` draws) and the seeds (``every_episode`` draws), at the numbers of
+    episodes (``every_seed`` draws) and the seeds (``bootstrap_seeds`` draws), at the numbers of
     episodes and seeds it was drawn from. Each part is a variance of a mean, so it shrinks as
     1 / n; the bootstrap's plug-in variances are corrected by n / (n - 1)."""
 
@@ -144,6 +138,15 @@ def bootstrap(runs: list[RunScores], statistics: list[Statistic], resamples: Res
             scores = np.concatenate([parts[i][1] for i in drawn_episodes])
             values[draw, position] = statistics[position](labels, scores)
     return _mean_over_seeds(np.take_along_axis(values, resamples.seeds, axis=1))
+
+
+def bootstrap_seeds(runs: list[RunScores], statistics: list[Statistic], resamples: Resamples
+                    ) -> np.ndarray:
+    """(draws,) like ``bootstrap`` with every test episode kept: each run is scored once on the
+    whole test split and only the seeds are resampled (the spread the seeds alone make)."""
+    whole = np.array([statistic(run.labels, run.scores)
+                      for run, statistic in zip(runs, statistics)])
+    return _mean_over_seeds(whole[resamples.seeds])
 
 
 def bootstrap_rates(flags: list[np.ndarray], episodes: list[np.ndarray], resamples: Resamples

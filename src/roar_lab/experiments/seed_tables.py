@@ -19,8 +19,8 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 
-from roar_lab.eval.bootstrap import (RunScores, Statistic, bootstrap, draw_resamples,
-                                     every_episode, every_seed, format_interval, interval)
+from roar_lab.eval.bootstrap import (Resamples, RunScores, Statistic, bootstrap, bootstrap_seeds,
+                                     draw_resamples, every_seed, format_interval, interval)
 from roar_lab.eval.metrics import average_precision, f1_score, precision_recall_curve
 from roar_lab.experiments.aggregate import best_record, summarise
 from roar_lab.experiments.predictions import run_predictions
@@ -99,12 +99,13 @@ def seed_table(title: str, groups: list[SeedGroup], label_columns: list[str], dr
     return table, saved
 
 
-def _spread_draws(group: SeedGroup, resamples, episodes: int) -> dict[str, np.ndarray]:
+def _spread_draws(group: SeedGroup, resamples: Resamples, episodes: int
+                  ) -> dict[str, np.ndarray]:
     """The PR-AUC's draws with the seeds, then the episodes held fixed, and the row's sizes."""
     statistics = _statistics(MEANS[SPREAD_COLUMN], group.records)
     key = f"{group.name}|{SPREAD_COLUMN}"
     return {f"{key}|test episodes": bootstrap(group.scores, statistics, every_seed(resamples)),
-            f"{key}|seeds": bootstrap(group.scores, statistics, every_episode(resamples)),
+            f"{key}|seeds": bootstrap_seeds(group.scores, statistics, resamples),
             f"{group.name}|sizes": np.array([episodes, len(group.records)])}
 
 

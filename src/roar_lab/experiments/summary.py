@@ -193,11 +193,11 @@ def pair_spreads(draws: dict[str, np.ndarray]) -> list[PairSpread]:
 def _pair_spread(draws: dict[str, np.ndarray], first: str, second: str) -> Spread | None:
     parts = [f"{row}|{SPREAD_COLUMN}|{part}" for part in ("test episodes", "seeds")
              for row in (first, second)]
-    sizes = [draws.get(f"{row}|sizes") for row in (first, second)]
-    if any(key not in draws for key in parts) or sizes[0] is None or sizes[1] is None \
-            or not np.array_equal(sizes[0], sizes[1]):
+    sizes = [f"{row}|sizes" for row in (first, second)]
+    if any(key not in draws for key in parts + sizes) \
+            or not np.array_equal(draws[sizes[0]], draws[sizes[1]]):
         return None
-    episodes, seeds = (int(size) for size in sizes[0])
+    episodes, seeds = (int(size) for size in draws[sizes[0]])
     return Spread.from_draws(draws[parts[0]] - draws[parts[1]], draws[parts[2]] - draws[parts[3]],
                              episodes, seeds)
 
