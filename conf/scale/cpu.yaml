@@ -1,11 +1,13 @@
 # python -m roar_lab.experiments NAME --scale cpu : the simulator's `cpu` preset on 2 CPU cores
 # with the feature cache. Every model and 5 seeds; fewer frames (4,800 training, 2,400 test, about
-# a sixth of the paper's) and epochs (12 instead of 50) than the paper, and windows of 16 frames
-# every 4 (the paper: 8, non-overlapping): on 8-frame windows ROAR's state, carried over whole
-# test episodes, turned unstable in 2 of 3 seeds (docs/training.md, "Learning diagnosis").
-# Tables I and III are 45 runs; on 16-frame windows a ROAR, PAAD, IO-ROAR or Graph Fusion run
-# takes 11.5-13 min with another beside it, CNN-LSTM and NMFNet 1 min: about 2.3 h for Table I
-# and 1.5 h for Table III on 2 cores (experiments/README.md).
+# a sixth of the paper's) and epochs (12 instead of 50) than the paper, and windows of 32 frames
+# every 8 in batches of 8 (the paper: 8, non-overlapping, batches of 16; the same frames per batch
+# and per epoch as 16-frame windows every 4 in batches of 16): on shorter windows ROAR's state,
+# carried over whole test episodes, turned unstable (8 frames: 2 of 3 seeds) or latched on one
+# long test episode (16 frames: 1 of 3 seeds; docs/training.md, "Learning diagnosis").
+# Tables I and III are 45 runs; a ROAR, PAAD, IO-ROAR or Graph Fusion run takes 11.5-17 min with
+# another beside it, CNN-LSTM and NMFNet 1 min: about 2.3 h for Table I and 1.5 h for Table III
+# on 2 cores at 5 seeds (experiments/README.md).
 simulator:
   preset: cpu
   seed: 0
@@ -14,7 +16,7 @@ pretrain_image_downscale: 2  # 2x2-averaged images: four times cheaper than full
 seeds: 5
 jobs: 2  # two single-threaded training processes, one per core
 train_overrides: [experiment=demo, trainer.max_epochs=12, data.num_workers=0, callbacks=none,
-                  data.window_length=16, data.window_stride=4]
+                  data.window_length=32, data.window_stride=8, data.batch_size=8]
 bootstrap_draws: 1000  # resamples of test episodes and seeds behind each 95 % interval
 inference:
   warmup: 10
