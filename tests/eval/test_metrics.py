@@ -4,7 +4,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from sklearn.metrics import average_precision_score, f1_score as sk_f1
 
-from roar_lab.eval.metrics import average_precision, best_f1_threshold, f1_score, score
+from roar_lab.eval.metrics import (average_precision, best_f1_threshold, f1_score, longest_false_alarm,
+                                   score)
 
 
 @settings(max_examples=60, deadline=None)
@@ -38,3 +39,17 @@ def test_edge_cases():
     assert score(np.eye(3), np.eye(3)).pr_auc == 1.0
     with pytest.raises(ValueError):
         average_precision(np.zeros(3), np.zeros(4))
+
+
+def test_longest_false_alarm_counts_flagged_frames_without_failure_within_one_episode():
+    scores = np.array([0.9, 0.9, 0.2, 0.9, 0.9, 0.9, 0.9, 0.9, 0.1])[:, None].repeat(2, axis=1)
+    labels = np.zeros_like(scores)
+    labels[5:7, 1] = 1  # frames 5 and 6 have a failure in their horizon: true alarms
+    episode = np.array([0, 0, 0, 0, 1, 1, 1, 1, 1])
+    # frames 3 and 4 are flagged and clear but in different episodes; 7 stands alone after a true alarm
+    assert longest_false_alarm(labels, scores, episode, threshold=0.5) == 2
+    assert longest_false_alarm(labels, scores, episode, threshold=0.95) == 0
+    assert longest_false_alarm(labels, scores, np.zeros(9, dtype=int), threshold=0.5) == 2
+    labels[:] = 0
+    assert longest_false_alarm(labels, scores, np.zeros(9, dtype=int), threshold=0.5) == 5
+    assert longest_false_alarm(labels, scores, episode, threshold=0.9) == 4

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from fabricated_runs import fabricate_reference_run, fabricate_run, scores
+from fabricated_runs import fabricate_reference_run, fabricate_run, save_predictions, scores
 
 from roar_lab.experiments import table1, table3
 from roar_lab.experiments.aggregate import best_record, summarise
@@ -107,6 +107,17 @@ def test_table1_from_run_folders_in_the_papers_layout(tmp_path):
         assert draws["ROAR|sizes"][1] == 2  # two seeds
     assert "smoke scale" in markdown and "Machine:" in markdown
     assert (tmp_path / "table1_pr_curves.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_table1_names_the_longest_false_alarm_of_the_worst_seed(tmp_path):
+    workspace = workspace_with_runs(tmp_path, MODEL_ORDER, ["none"])
+    labels, probs = predictions(1)
+    labels[20:27], probs[20:27] = 0.0, 0.9  # episode 2: 7 clear frames flagged, as a latched state
+    save_predictions(workspace.runs / "roar_none" / "seed1", labels, probs)
+    table1.run(workspace)
+    longest = {row["Model"]: int(row["Longest false alarm (frames, worst seed)"])
+               for row in read_csv(tmp_path / "table1.csv")}
+    assert longest["ROAR"] == 7 and longest["PAAD"] < 7
 
 
 def test_table3_rows_are_the_ablations_in_paper_order(tmp_path):

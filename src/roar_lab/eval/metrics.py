@@ -82,3 +82,21 @@ def threshold_at_recall(labels: np.ndarray, scores: np.ndarray, recall: float) -
     if positive.size == 0:
         raise ValueError("no positive pairs: recall is undefined")
     return float(positive[max(int(np.ceil(recall * positive.size)) - 1, 0)])
+
+
+def longest_false_alarm(labels: np.ndarray, scores: np.ndarray, episode: np.ndarray,
+                        threshold: float) -> int:
+    """The most consecutive frames of one episode, in order, that are flagged (some step's
+    probability >= threshold) with no failure in their horizon: an alarm that does not let go.
+
+    labels, scores: (frames, T); episode: (frames,) the episode of each frame.
+    """
+    false_alarm = (np.asarray(scores).max(axis=1) >= threshold) & ~np.asarray(labels).any(axis=1)
+    episode = np.asarray(episode)
+    longest = run = 0
+    for index, flagged in enumerate(false_alarm):
+        if index and episode[index] != episode[index - 1]:
+            run = 0
+        run = run + 1 if flagged else 0
+        longest = max(longest, run)
+    return longest

@@ -2,8 +2,10 @@
 
 Columns: the mean over seeds of the test PR-AUC, of the F1 at each run's validation-tuned
 threshold (the main F1) and of the F1 at 0.5 (the paper's column), each with its 95 % bootstrap
-interval over test episodes and seeds (`roar_lab.eval.bootstrap`), then the best seed's (paper)
-and the spread over seeds. The recipes save every row's bootstrap draws (`NAME_bootstrap.npz`), so
+interval over test episodes and seeds (`roar_lab.eval.bootstrap`), then the best seed's (paper),
+the spread over seeds and the longest false alarm of the worst seed (consecutive test frames
+flagged at the run's validation-tuned threshold with no failure in their horizon: a recurrent
+state that latches shows here). The recipes save every row's bootstrap draws (`NAME_bootstrap.npz`), so
 that the claims compare rows draw by draw, paired by episode and seed; for the PR-AUC also the
 same draws with the seeds and with the episodes held fixed (keys ending `|test episodes` and
 `|seeds`) and the row's numbers of test episodes and seeds (`ROW|sizes`), from which the summary
@@ -21,7 +23,8 @@ import numpy as np
 
 from roar_lab.eval.bootstrap import (Resamples, RunScores, Statistic, bootstrap, bootstrap_seeds,
                                      draw_resamples, every_seed, format_interval, interval)
-from roar_lab.eval.metrics import average_precision, f1_score, precision_recall_curve
+from roar_lab.eval.metrics import (average_precision, f1_score, longest_false_alarm,
+                                   precision_recall_curve)
 from roar_lab.experiments.aggregate import best_record, summarise
 from roar_lab.experiments.predictions import run_predictions
 from roar_lab.experiments.report import Table, save_figure
@@ -33,7 +36,8 @@ MEANS = {"Average PR-AUC": "test/pr_auc", "Average F1": "test/f1_at_val_threshol
          "Average F1 @ 0.5": "test/f1"}
 SPREAD_COLUMN = "Average PR-AUC"  # the mean whose spread is also split by source
 SUMMARY_COLUMNS = [column for mean in MEANS for column in (mean, f"{mean} 95% CI")] + [
-    "Best PR-AUC", "Best F1 @ 0.5", "PR-AUC std", "Seeds", "Best seed"]
+    "Best PR-AUC", "Best F1 @ 0.5", "PR-AUC std", "Seeds", "Best seed",
+    "Longest false alarm (frames, worst seed)"]
 
 
 @dataclass(frozen=True)
@@ -89,14 +93,24 @@ def seed_table(title: str, groups: list[SeedGroup], label_columns: list[str], dr
             cells += [summary.mean[score], format_interval(*interval(values))]
         saved.update(_spread_draws(group, resamples, episodes))
         table.add(*group.labels, *cells, summary.best["test/pr_auc"], summary.best["test/f1"],
-                  summary.std["test/pr_auc"], summary.runs, summary.best_seed)
+                  summary.std["test/pr_auc"], summary.runs, summary.best_seed,
+                  worst_false_alarm(group))
     if positive_rates:
         table.notes.append(
             f"Test split; chance PR-AUC (positive (frame, step) rate) = {max(positive_rates):.3f}. "
             f"Means over seeds; 95% CI: percentile bootstrap over test episodes and seeds "
             f"({draws} draws). F1 at each run's validation-tuned threshold, and at 0.5 (paper); "
-            f"best = the seed with the highest test PR-AUC (paper).")
+            f"best = the seed with the highest test PR-AUC (paper). Longest false alarm: the "
+            f"most consecutive test frames of one episode flagged at the run's validation-tuned "
+            f"threshold with no failure in their horizon, in the worst seed.")
     return table, saved
+
+
+def worst_false_alarm(group: SeedGroup) -> int:
+    """The longest false alarm (frames) of the group's runs, each at its validation threshold."""
+    return max(longest_false_alarm(scores.labels, scores.scores, scores.episode,
+                                   float(record.scores["val/best_threshold"]))
+               for record, scores in zip(group.records, group.scores))
 
 
 def _spread_draws(group: SeedGroup, resamples: Resamples, episodes: int
