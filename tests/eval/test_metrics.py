@@ -4,8 +4,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from sklearn.metrics import average_precision_score, f1_score as sk_f1
 
-from roar_lab.eval.metrics import (average_precision, best_f1_threshold, f1_score, longest_false_alarm,
-                                   score)
+from roar_lab.eval.metrics import (average_precision, best_f1_threshold, f1_score,
+                                   longest_false_alarm, score)
 
 
 @settings(max_examples=60, deadline=None)
@@ -46,7 +46,7 @@ def test_longest_false_alarm_counts_flagged_frames_without_failure_within_one_ep
     labels = np.zeros_like(scores)
     labels[5:7, 1] = 1  # frames 5 and 6 have a failure in their horizon: true alarms
     episode = np.array([0, 0, 0, 0, 1, 1, 1, 1, 1])
-    # frames 3 and 4 are flagged and clear but in different episodes; 7 stands alone after a true alarm
+    # frames 3 and 4: flagged and clear, but in two episodes; 7: alone after two true alarms
     assert longest_false_alarm(labels, scores, episode, threshold=0.5) == 2
     assert longest_false_alarm(labels, scores, episode, threshold=0.95) == 0
     assert longest_false_alarm(labels, scores, np.zeros(9, dtype=int), threshold=0.5) == 2
