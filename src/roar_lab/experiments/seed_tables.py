@@ -6,10 +6,11 @@ interval over test episodes and seeds (`roar_lab.eval.bootstrap`), then the best
 the spread over seeds and the longest false alarm of the worst seed (consecutive test frames
 flagged at the run's validation-tuned threshold with no failure in their horizon: a recurrent
 state that latches shows here). The recipes save every row's bootstrap draws
-(`NAME_bootstrap.npz`), so that the claims compare rows draw by draw, paired by episode and seed; for the PR-AUC also the
-same draws with the seeds and with the episodes held fixed (keys ending `|test episodes` and
-`|seeds`) and the row's numbers of test episodes and seeds (`ROW|sizes`), from which the summary
-projects what other sizes would resolve (`roar_lab.eval.bootstrap.Spread`).
+(`NAME_bootstrap.npz`), so that the claims compare rows draw by draw, paired by episode and seed;
+for the PR-AUC also the same draws with the seeds and with the episodes held fixed (keys ending
+`|test episodes` and `|seeds`) and the row's numbers of test episodes and seeds (`ROW|sizes`),
+from which the summary projects what other sizes would resolve
+(`roar_lab.eval.bootstrap.Spread`).
 """
 
 from __future__ import annotations
