@@ -84,6 +84,14 @@ def threshold_at_recall(labels: np.ndarray, scores: np.ndarray, recall: float) -
     return float(positive[max(int(np.ceil(recall * positive.size)) - 1, 0)])
 
 
+def flagged_runs(flags: np.ndarray, episode: np.ndarray) -> list[np.ndarray]:
+    """The indices of each run of consecutive set ``flags`` within one episode, in order (frames
+    stored episode by episode, in frame order; ``episode``: the episode of each frame)."""
+    indices = np.flatnonzero(flags)
+    breaks = (np.diff(indices) != 1) | (np.diff(np.asarray(episode)[indices]) != 0)
+    return [run for run in np.split(indices, np.flatnonzero(breaks) + 1) if run.size]
+
+
 def longest_false_alarm(labels: np.ndarray, scores: np.ndarray, episode: np.ndarray,
                         threshold: float) -> int:
     """The most consecutive frames of one episode, in order, that are flagged (some step's
@@ -92,11 +100,4 @@ def longest_false_alarm(labels: np.ndarray, scores: np.ndarray, episode: np.ndar
     labels, scores: (frames, T); episode: (frames,) the episode of each frame.
     """
     false_alarm = (np.asarray(scores).max(axis=1) >= threshold) & ~np.asarray(labels).any(axis=1)
-    episode = np.asarray(episode)
-    longest = run = 0
-    for index, flagged in enumerate(false_alarm):
-        if index and episode[index] != episode[index - 1]:
-            run = 0
-        run = run + 1 if flagged else 0
-        longest = max(longest, run)
-    return longest
+    return max((run.size for run in flagged_runs(false_alarm, episode)), default=0)

@@ -18,6 +18,7 @@ import numpy as np
 from roar_lab.build import data_settings
 from roar_lab.data.episode import EpisodeReader
 from roar_lab.data.preprocess import PreprocessConfig, decode_rgb, draw_path
+from roar_lab.eval.metrics import flagged_runs
 from roar_lab.experiments.aggregate import best_record
 from roar_lab.experiments.names import PAPER_THRESHOLD
 from roar_lab.experiments.predictions import SplitPredictions, run_predictions
@@ -42,15 +43,11 @@ def choose_example(predictions: SplitPredictions) -> Example:
     occlusion = predictions.occlusion_labels.astype(bool)
     quiet = ~predictions.failure_labels.astype(bool).any(axis=1)
     for kind, occluded in (("total", occlusion.all(axis=1)), ("partial", occlusion.any(axis=1))):
-        best = None
-        for episode in np.unique(predictions.episode):
-            flags = occluded & quiet & (predictions.episode == episode)
-            indices = np.flatnonzero(flags)
-            for run in np.split(indices, np.flatnonzero(np.diff(indices) != 1) + 1):
-                if run.size and (best is None or run.size > best[2]):
-                    best = (int(episode), int(predictions.frame[run[-1]]), int(run.size))
-        if best is not None:
-            return Example(*best, kind=kind)
+        runs = flagged_runs(occluded & quiet, predictions.episode)
+        if runs:
+            longest = max(runs, key=len)  # the first of the longest
+            return Example(int(predictions.episode[longest[-1]]),
+                           int(predictions.frame[longest[-1]]), len(longest), kind=kind)
     raise ValueError("the test split has no occluded frame without a failure in the horizon")
 
 
