@@ -10,8 +10,8 @@ this task within minutes of 2 CPU cores only there), with Adam on a one-cycle sc
 colour jitter (`--colour-jitter-p`).
 The output is a `{'state_dict': ...}` file that every model loads as `camera_trunk=trunk.pt` (its
 resolution included), and beside it `trunk.json`: the steps, the resolution, the final training
-loss and the held-out R² of both targets on up to `--eval-frames` test-split frames (evenly spread),
-which the command also prints.
+loss and the held-out R² of both targets on every test-split frame (or `--eval-frames N`, evenly
+spread), which the command also prints.
 """
 
 from __future__ import annotations
@@ -118,10 +118,11 @@ class TruthData(DataModule):
                                            num_workers=self.workers, drop_last=True)
 
 
-def heldout_r2(net: VisNavNet, test: TruthFrames, train: TruthFrames, frames: int) -> dict:
-    """R² of each target (and "frames", how many) on up to `frames` evenly spread frames of
-    `test`, the net's standardised outputs mapped back with the training targets' statistics."""
-    picks = np.unique(np.linspace(0, len(test) - 1, min(frames, len(test))).round().astype(int))
+def heldout_r2(net: VisNavNet, test: TruthFrames, train: TruthFrames, frames: int | None = None) -> dict:
+    """R² of each target (and "frames", how many) on every frame of `test`, or on `frames` evenly
+    spread ones, the net's standardised outputs mapped back with the training targets' statistics."""
+    count = len(test) if frames is None else min(frames, len(test))
+    picks = np.unique(np.linspace(0, len(test) - 1, count).round().astype(int))
     predicted, actual = [], []
     net.eval()
     with torch.no_grad():
@@ -139,7 +140,7 @@ def heldout_r2(net: VisNavNet, test: TruthFrames, train: TruthFrames, frames: in
 
 def pretrain(episodes: Path, out: Path, steps: int, batch_size: int, lr: float, seed: int,
              image_downscale: int, colour_jitter_p: float, workers: int = 0,
-             eval_frames: int = 300) -> dict:
+             eval_frames: int | None = None) -> dict:
     """Train for `steps` optimiser steps; writes the trunk file and its `.json` summary (returned):
     the final training loss (mean squared error of the standardised targets: 1.0 is what
     predicting the mean scores) and the held-out R² (``heldout_r2``; None when not measured).
@@ -166,7 +167,7 @@ def pretrain(episodes: Path, out: Path, steps: int, batch_size: int, lr: float, 
     write_atomic(serialize({"state_dict": task.net.state_dict()}), out)
     summary["train_loss"] = float(trainer.callback_metrics.get("train/loss", float("nan")))
     test = TruthFrames(episodes_of_split(episodes, "test"), PreprocessConfig())
-    if eval_frames and len(test):
+    if eval_frames != 0 and len(test):
         summary["heldout_r2"] = heldout_r2(task.net, test, dataset, eval_frames)
     write_json_atomic(out.with_suffix(".json"), summary)
     return summary
@@ -199,8 +200,9 @@ def main(argv: list[str] | None = None) -> None:
                         help="share of training images colour-jittered (the models' reference 0.5)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--workers", type=non_negative_int, default=0)
-    parser.add_argument("--eval-frames", type=non_negative_int, default=300,
-                        help="test-split frames the held-out R² is measured on (0: none)")
+    parser.add_argument("--eval-frames", type=non_negative_int, default=None,
+                        help="test-split frames the held-out R² is measured on, evenly spread "
+                             "(default: all; 0: none)")
     args = parser.parse_args(argv)
     summary = pretrain(args.episodes, args.out, args.steps, args.batch_size, args.lr, args.seed,
                        args.image_downscale, args.colour_jitter_p, args.workers, args.eval_frames)
