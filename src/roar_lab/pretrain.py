@@ -121,8 +121,8 @@ class TruthData(DataModule):
 def heldout_r2(net: VisNavNet, test: TruthFrames, train: TruthFrames, frames: int | None = None) -> dict:
     """R² of each target (and "frames", how many) on every frame of `test`, or on `frames` evenly
     spread ones, the net's standardised outputs mapped back with the training targets' statistics."""
-    count = len(test) if frames is None else min(frames, len(test))
-    picks = np.unique(np.linspace(0, len(test) - 1, count).round().astype(int))
+    picks = np.arange(len(test)) if frames is None else \
+        np.unique(np.linspace(0, len(test) - 1, min(frames, len(test))).round().astype(int))
     predicted, actual = [], []
     net.eval()
     with torch.no_grad():
