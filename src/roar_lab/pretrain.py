@@ -11,12 +11,15 @@ colour jitter (`--colour-jitter-p`).
 The output is a `{'state_dict': ...}` file that every model loads as `camera_trunk=trunk.pt` (its
 resolution included), and beside it `trunk.json`: the steps, the resolution, the final training
 loss and the held-out R² of both targets on every test-split frame (or `--eval-frames N`, evenly
-spread), which the command also prints.
+spread), which the command also prints. `--measure` trains nothing: it measures the trunk
+already at `--out` on the test split of `--episodes` and rewrites only the held-out R² of its
+`trunk.json`.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 from pathlib import Path
 
 import numpy as np
@@ -173,6 +176,30 @@ def pretrain(episodes: Path, out: Path, steps: int, batch_size: int, lr: float, 
     return summary
 
 
+def measure(episodes: Path, trunk: Path, eval_frames: int | None = None) -> dict:
+    """Measure the pretrained trunk at `trunk` again, without training: its held-out R² on the test
+    split of `episodes` (``heldout_r2``) replaces the one in its `.json` summary (returned), whose
+    other entries stay."""
+    summary_path = trunk.with_suffix(".json")
+    if not summary_path.exists():
+        raise FileNotFoundError(f"{summary_path}: no pretraining summary beside {trunk}")
+    summary = json.loads(summary_path.read_text())
+    if not summary.get("steps"):
+        raise ValueError(f"{trunk}: a seeded random trunk (steps 0) has no trained head to measure")
+    net = VisNavNet()
+    missing = net.load_pretrained(trunk)
+    if missing:
+        raise ValueError(f"{trunk}: not a visual-navigation checkpoint (missing {missing})")
+    train = TruthFrames(episodes_of_split(episodes, "train"), PreprocessConfig())
+    test = TruthFrames(episodes_of_split(episodes, "test"), PreprocessConfig())
+    if not len(train) or not len(test):
+        raise ValueError(f"{episodes}: the held-out R² needs training and test frames with ground "
+                         f"truth (the simulator's /truth channel); found {len(train)} and {len(test)}")
+    summary["heldout_r2"] = heldout_r2(net, test, train, eval_frames)
+    write_json_atomic(summary_path, summary)
+    return summary
+
+
 def describe(summary: dict) -> str:
     """One line: steps, resolution, training loss and held-out R² of a trunk summary."""
     resolution = "half" if summary.get("image_downscale", 1) == 2 else "full"
@@ -203,7 +230,16 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--eval-frames", type=non_negative_int, default=None,
                         help="test-split frames the held-out R² is measured on, evenly spread "
                              "(default: all; 0: none)")
+    parser.add_argument("--measure", action="store_true",
+                        help="train nothing: measure the trunk at --out again and update the "
+                             "held-out R² in its trunk.json")
     args = parser.parse_args(argv)
+    if args.measure:
+        if args.eval_frames == 0:
+            parser.error("--measure needs test frames to measure on (--eval-frames 0 asks for none)")
+        summary = measure(args.episodes, args.out, args.eval_frames)
+        print(f"visual-navigation trunk {args.out}: {describe(summary)}")
+        return
     summary = pretrain(args.episodes, args.out, args.steps, args.batch_size, args.lr, args.seed,
                        args.image_downscale, args.colour_jitter_p, args.workers, args.eval_frames)
     print(f"visual-navigation pretraining: {describe(summary)}; trunk written to {args.out}")
