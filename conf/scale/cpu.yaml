@@ -6,8 +6,8 @@
 # carried over whole test episodes, turned unstable (8 frames: 2 of 3 seeds) or latched on one
 # long test episode (16 frames: 1 of 3 seeds; docs/training.md, "Learning diagnosis").
 # Tables I and III are 45 runs; a ROAR, PAAD, IO-ROAR or Graph Fusion run takes 10-14.5 min with
-# another beside it, CNN-LSTM and NMFNet 1-2 min: Table I took 89 min at 3 seeds, so about 2.5 h
-# at 5, and Table III 1.5 h more, on 2 cores (experiments/README.md).
+# another beside it, CNN-LSTM and NMFNet 1-2 min: at 5 seeds Table I took about 2.4 h and
+# Table III 2.1 h more on 2 cores (experiments/README.md).
 simulator:
   preset: cpu
   seed: 0
