@@ -7,11 +7,13 @@ the simulator's ground truth (`/truth` channel of training episodes). By default
 image at half resolution (`--image-downscale 2`, docs/training.md: a ResNet-18 from scratch learns
 this task within minutes of 2 CPU cores only there), with Adam on a one-cycle schedule peaking at
 `--lr`, left-right mirrored images (heading negated, distance ratio mirrored about the centre) and
-colour jitter (`--colour-jitter-p`).
+colour jitter (`--colour-jitter-p`). `--extra-episodes DIR ...` adds every episode of other folders
+(other simulated worlds: their training split, then their test split) to the training frames; the
+held-out R² stays on the test split of `--episodes`.
 The output is a `{'state_dict': ...}` file that every model loads as `camera_trunk=trunk.pt` (its
-resolution included), and beside it `trunk.json`: the steps, the resolution, the final training
-loss and the held-out R² of both targets on every test-split frame (or `--eval-frames N`, evenly
-spread), which the command also prints. `--measure` trains nothing: it measures the trunk
+resolution included), and beside it `trunk.json`: the steps, the resolution, the training frames
+(and the extra folders), the final training loss and the held-out R² of both targets on every
+test-split frame (or `--eval-frames N`, evenly spread), which the command also prints. `--measure` trains nothing: it measures the trunk
 already at `--out` on the test split of `--episodes` and rewrites only the held-out R² of its
 `trunk.json`.
 """
@@ -20,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import json
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -71,6 +74,12 @@ class TruthFrames(torch.utils.data.Dataset):
 
     def __len__(self) -> int:
         return len(self.index)
+
+    def frames_under(self, folder: Path) -> int:
+        """How many of the frames come from episodes under `folder`."""
+        root = Path(folder).resolve()
+        inside = [root in path.resolve().parents for path in self.paths]
+        return sum(inside[episode] for episode, _, _ in self.index)
 
     def __getitem__(self, item: int):
         rng, target = self.augment_rng, self.index[item][2]
@@ -141,9 +150,25 @@ def heldout_r2(net: VisNavNet, test: TruthFrames, train: TruthFrames, frames: in
             for i, name in enumerate(TARGETS)} | {"frames": int(len(picks))}
 
 
+def training_episodes(episodes: Path, extra_episodes: Sequence[Path] = ()) -> list[Path]:
+    """The training split of `episodes`, then every episode of each extra folder (its training
+    split, then its test split): other worlds, whose test splits are not this one's."""
+    paths, measured = episodes_of_split(episodes, "train"), Path(episodes).resolve()
+    for folder in extra_episodes:
+        root = Path(folder).resolve()
+        if root == measured or root in measured.parents or measured in root.parents:
+            raise ValueError(f"--extra-episodes {folder}: overlaps --episodes {episodes}, whose "
+                             f"test split the held-out R² is measured on")
+        found = episodes_of_split(folder, "train") + episodes_of_split(folder, "test")
+        if not found:
+            raise ValueError(f"--extra-episodes {folder}: no episodes there")
+        paths += found
+    return paths
+
+
 def pretrain(episodes: Path, out: Path, steps: int, batch_size: int, lr: float, seed: int,
              image_downscale: int, colour_jitter_p: float, workers: int = 0,
-             eval_frames: int | None = None) -> dict:
+             eval_frames: int | None = None, extra_episodes: Sequence[Path] = ()) -> dict:
     """Train for `steps` optimiser steps; writes the trunk file and its `.json` summary (returned):
     the final training loss (mean squared error of the standardised targets: 1.0 is what
     predicting the mean scores) and the held-out R² (``heldout_r2``; None when not measured).
@@ -159,11 +184,18 @@ def pretrain(episodes: Path, out: Path, steps: int, batch_size: int, lr: float, 
         write_atomic(serialize({"state_dict": task.net.state_dict()}), out)
         write_json_atomic(out.with_suffix(".json"), summary)
         return summary
-    dataset = TruthFrames(episodes_of_split(episodes, "train"), PreprocessConfig(), augment_seed=seed,
-                          colour_jitter_p=colour_jitter_p)
+    dataset = TruthFrames(training_episodes(episodes, extra_episodes), PreprocessConfig(),
+                          augment_seed=seed, colour_jitter_p=colour_jitter_p)
     if len(dataset) < batch_size:
         raise ValueError(f"{episodes}: {len(dataset)} training frames with ground truth; the "
                          f"visual-navigation labels come from the simulator's /truth channel")
+    for folder in extra_episodes:
+        if not dataset.frames_under(folder):
+            raise ValueError(f"--extra-episodes {folder}: no frames with ground truth (the "
+                             f"visual-navigation labels come from the simulator's /truth channel)")
+    summary["training_frames"] = len(dataset)
+    if extra_episodes:
+        summary["extra_episodes"] = [str(folder) for folder in extra_episodes]
     trainer = Trainer(max_epochs=None, max_steps=steps, default_root_dir=out.parent / f".{out.stem}_run",
                       seed=seed, log_every_n_steps=10, enable_progress_bar=True)
     trainer.fit(task, TruthData(dataset, batch_size, workers))
@@ -208,8 +240,9 @@ def describe(summary: dict) -> str:
     r2 = summary["heldout_r2"]
     measured = (f"held-out R² heading {r2['heading_rad']:.3f}, distance ratio "
                 f"{r2['distance_ratio']:.3f} ({r2['frames']} test frames)") if r2 \
-        else "held-out R² not measured (no test frames with ground truth)"
-    return (f"{summary['steps']} steps at {resolution} resolution, training loss "
+        else "held-out R² not measured (--eval-frames 0, or no test frames with ground truth)"
+    frames = f" on {summary['training_frames']} frames" if "training_frames" in summary else ""
+    return (f"{summary['steps']} steps at {resolution} resolution{frames}, training loss "
             f"{summary['train_loss']:.3f} (standardised MSE, 1 = predicting the mean); {measured}")
 
 
@@ -230,6 +263,9 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--eval-frames", type=non_negative_int, default=None,
                         help="test-split frames the held-out R² is measured on, evenly spread "
                              "(default: all; 0: none)")
+    parser.add_argument("--extra-episodes", type=Path, nargs="+", default=[], metavar="DIR",
+                        help="more episode folders (other simulated worlds) whose every frame "
+                             "joins the training frames; the held-out R² stays on --episodes")
     parser.add_argument("--measure", action="store_true",
                         help="train nothing: measure the trunk at --out again and update the "
                              "held-out R² in its trunk.json")
@@ -237,11 +273,14 @@ def main(argv: list[str] | None = None) -> None:
     if args.measure:
         if args.eval_frames == 0:
             parser.error("--measure needs test frames to measure on (--eval-frames 0 asks for none)")
+        if args.extra_episodes:
+            parser.error("--measure trains nothing: --extra-episodes has nothing to add to")
         summary = measure(args.episodes, args.out, args.eval_frames)
         print(f"visual-navigation trunk {args.out}: {describe(summary)}")
         return
     summary = pretrain(args.episodes, args.out, args.steps, args.batch_size, args.lr, args.seed,
-                       args.image_downscale, args.colour_jitter_p, args.workers, args.eval_frames)
+                       args.image_downscale, args.colour_jitter_p, args.workers, args.eval_frames,
+                       args.extra_episodes)
     print(f"visual-navigation pretraining: {describe(summary)}; trunk written to {args.out}")
 
 
