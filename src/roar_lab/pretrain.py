@@ -13,9 +13,9 @@ held-out R² stays on the test split of `--episodes`.
 The output is a `{'state_dict': ...}` file that every model loads as `camera_trunk=trunk.pt` (its
 resolution included), and beside it `trunk.json`: the steps, the resolution, the training frames
 (and the extra folders), the final training loss and the held-out R² of both targets on every
-test-split frame (or `--eval-frames N`, evenly spread), which the command also prints. `--measure` trains nothing: it measures the trunk
-already at `--out` on the test split of `--episodes` and rewrites only the held-out R² of its
-`trunk.json`.
+test-split frame (or `--eval-frames N`, evenly spread), which the command also prints.
+`--measure` trains nothing: it measures the trunk already at `--out` on the test split of
+`--episodes` and rewrites only the held-out R² of its `trunk.json`.
 """
 
 from __future__ import annotations
