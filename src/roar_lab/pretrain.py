@@ -195,7 +195,7 @@ def pretrain(episodes: Path, out: Path, steps: int, batch_size: int, lr: float, 
                              f"visual-navigation labels come from the simulator's /truth channel)")
     summary["training_frames"] = len(dataset)
     if extra_episodes:
-        summary["extra_episodes"] = [str(folder) for folder in extra_episodes]
+        summary["extra_episodes"] = [str(Path(folder).resolve()) for folder in extra_episodes]
     trainer = Trainer(max_epochs=None, max_steps=steps, default_root_dir=out.parent / f".{out.stem}_run",
                       seed=seed, log_every_n_steps=10, enable_progress_bar=True)
     trainer.fit(task, TruthData(dataset, batch_size, workers))
@@ -210,8 +210,9 @@ def pretrain(episodes: Path, out: Path, steps: int, batch_size: int, lr: float, 
 
 def measure(episodes: Path, trunk: Path, eval_frames: int | None = None) -> dict:
     """Measure the pretrained trunk at `trunk` again, without training: its held-out R² on the test
-    split of `episodes` (``heldout_r2``) replaces the one in its `.json` summary (returned), whose
-    other entries stay."""
+    split of `episodes` (``heldout_r2``, the outputs mapped back with the statistics of the frames
+    it was trained on, extra episodes included) replaces the one in its `.json` summary
+    (returned), whose other entries stay."""
     summary_path = trunk.with_suffix(".json")
     if not summary_path.exists():
         raise FileNotFoundError(f"{summary_path}: no pretraining summary beside {trunk}")
@@ -222,7 +223,8 @@ def measure(episodes: Path, trunk: Path, eval_frames: int | None = None) -> dict
     missing = net.load_pretrained(trunk)
     if missing:
         raise ValueError(f"{trunk}: not a visual-navigation checkpoint (missing {missing})")
-    train = TruthFrames(episodes_of_split(episodes, "train"), PreprocessConfig())
+    train = TruthFrames(training_episodes(episodes, summary.get("extra_episodes", [])),
+                        PreprocessConfig())
     test = TruthFrames(episodes_of_split(episodes, "test"), PreprocessConfig())
     if not len(train) or not len(test):
         raise ValueError(f"{episodes}: the held-out R² needs training and test frames with ground "

@@ -9,7 +9,7 @@ from data_tools.convert.__main__ import main as convert_main
 from data_tools.simulate.generate import generate
 from roar_lab.data.episode import EpisodeReader, episodes_of_split, list_episodes
 from roar_lab.pretrain import main as pretrain_main
-from roar_lab.pretrain import pretrain, training_episodes
+from roar_lab.pretrain import measure, pretrain, training_episodes
 
 
 def converted(bags, out):
@@ -45,7 +45,7 @@ def test_extra_episodes_join_the_training_frames(worlds, tmp_path, capsys):
     summary = json.loads(trunk.with_suffix(".json").read_text())
     own = frames(episodes_of_split(measured, "train"))
     assert summary["training_frames"] == own + frames(list_episodes(extra)) > own
-    assert summary["extra_episodes"] == [str(extra)]
+    assert summary["extra_episodes"] == [str(extra.resolve())]
     assert summary["heldout_r2"]["frames"] == 3
     assert f"on {summary['training_frames']} frames" in capsys.readouterr().out
     paths = training_episodes(measured, [extra])
@@ -75,3 +75,12 @@ def test_measure_takes_no_extra_episodes(worlds, tmp_path):
     with pytest.raises(SystemExit):
         pretrain_main(["--episodes", str(measured), "--out", str(tmp_path / "trunk.pt"), "--measure",
                        "--extra-episodes", str(extra)])
+
+
+def test_measure_maps_outputs_back_with_the_extra_frames_statistics(worlds, tmp_path):
+    measured, extra, _ = worlds
+    trunk = tmp_path / "trunk.pt"
+    trained = pretrain(measured, trunk, steps=2, batch_size=4, lr=1e-3, seed=0, image_downscale=2,
+                       colour_jitter_p=0.0, eval_frames=5, extra_episodes=[extra])
+    assert measure(measured, trunk, eval_frames=5)["heldout_r2"] == \
+        pytest.approx(trained["heldout_r2"])
