@@ -43,14 +43,15 @@ def test_extra_episodes_join_the_training_frames(worlds, tmp_path, capsys):
     pretrain_main(["--episodes", str(measured), "--extra-episodes", str(extra), "--out", str(trunk),
                    "--steps", "1", "--batch-size", "4", "--eval-frames", "3"])
     summary = json.loads(trunk.with_suffix(".json").read_text())
-    own = frames(episodes_of_split(measured, "train"))
+    own_episodes = episodes_of_split(measured, "train")
+    own = frames(own_episodes)
     assert summary["training_frames"] == own + frames(list_episodes(extra)) > own
     assert summary["extra_episodes"] == [str(extra.resolve())]
     assert summary["heldout_r2"]["frames"] == 3
     assert f"on {summary['training_frames']} frames" in capsys.readouterr().out
     paths = training_episodes(measured, [extra])
-    assert paths[:len(episodes_of_split(measured, "train"))] == episodes_of_split(measured, "train")
-    assert sorted(paths[len(episodes_of_split(measured, "train")):]) == list_episodes(extra)
+    assert paths[:len(own_episodes)] == own_episodes
+    assert sorted(paths[len(own_episodes):]) == list_episodes(extra)
 
 
 def test_extra_episodes_must_be_another_world_with_ground_truth(worlds, tmp_path):
