@@ -40,7 +40,11 @@ class PathCNN(nn.Module):
         self.fc = nn.Linear(32 * 4 * 5, FEATURE_SIZE)
 
     def forward(self, path_image: Tensor) -> Tensor:
-        return F.relu(self.fc(self.convs(crop_path_roi(path_image)).flatten(1)))
+        # Channels-last makes these convolutions and pools about twice as fast on a CPU (the same
+        # values up to rounding; experiments/benchmarks/bench_path_cnn.py). `to`, not
+        # `contiguous`: a one-channel NCHW image already counts as channels-last contiguous.
+        roi = crop_path_roi(path_image).to(memory_format=torch.channels_last)
+        return F.relu(self.fc(self.convs(roi).flatten(1)))
 
 
 class CameraHead(nn.Module):
