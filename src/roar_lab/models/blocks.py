@@ -28,14 +28,20 @@ def first_poses(planned_path: Tensor, horizon: int) -> Tensor:
 
 
 class PathCNN(nn.Module):
-    """Planned-path image -> 64: ROI crop, three 3x3 stride-2 convs with max-pools (32 x 4 x 5), Linear."""
+    """Planned-path image -> 64: ROI crop, three 3x3 stride-2 convs with max-pools (32 x 4 x 5), Linear.
+
+    The reference runs conv, ReLU, pool; here each pool comes before its ReLU. A ReLU
+    commutes with a max, so the values and gradients are the same bit for bit, and the ReLU
+    touches a half or a quarter of the elements (experiments/benchmarks/bench_path_cnn.py). The
+    layers keep their places, so the state-dict keys are the reference's order's.
+    """
 
     def __init__(self):
         super().__init__()
         self.convs = nn.Sequential(
-            nn.Conv2d(1, 8, 3, 2, 1), nn.ReLU(), nn.MaxPool2d((1, 2)),
-            nn.Conv2d(8, 16, 3, 2, 1), nn.ReLU(), nn.MaxPool2d(2),
-            nn.Conv2d(16, 32, 3, 2, 1), nn.ReLU(), nn.MaxPool2d(2),
+            nn.Conv2d(1, 8, 3, 2, 1), nn.MaxPool2d((1, 2)), nn.ReLU(),
+            nn.Conv2d(8, 16, 3, 2, 1), nn.MaxPool2d(2), nn.ReLU(),
+            nn.Conv2d(16, 32, 3, 2, 1), nn.MaxPool2d(2), nn.ReLU(),
         )
         self.fc = nn.Linear(32 * 4 * 5, FEATURE_SIZE)
 
