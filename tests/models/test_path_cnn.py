@@ -12,9 +12,9 @@ from roar_lab.models.blocks import PathCNN, crop_path_roi
 
 def reference_order(net: PathCNN) -> nn.Sequential:
     """The same layers in the reference's order: conv, ReLU, max-pool."""
-    conv = [layer for layer in net.convs if isinstance(layer, nn.Conv2d)]
-    pool = [layer for layer in net.convs if isinstance(layer, nn.MaxPool2d)]
-    return nn.Sequential(*(module for pair in zip(conv, pool) for module in (pair[0], nn.ReLU(), pair[1])))
+    convs = [layer for layer in net.convs if isinstance(layer, nn.Conv2d)]
+    pools = [layer for layer in net.convs if isinstance(layer, nn.MaxPool2d)]
+    return nn.Sequential(*(module for conv, pool in zip(convs, pools) for module in (conv, nn.ReLU(), pool)))
 
 
 def path_images(count: int) -> torch.Tensor:
