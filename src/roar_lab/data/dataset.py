@@ -1,7 +1,10 @@
 """Datasets over episodes: training windows and in-order evaluation chunks.
 
 Frames stream from the MCAP files: each worker opens its own readers (lazily, after forking), and
-nothing holds the dataset in memory. Items are dicts of numpy arrays with a leading frame axis:
+no image is held in memory. With the feature cache no image is decoded, and with `keep_frames`
+each process reads an episode once, without its images, and keeps its decoded frames (scans,
+plans and labels: about 7 KB a frame), so later windows slice them instead of reading the MCAP
+chunks again. Items are dicts of numpy arrays with a leading frame axis:
 `camera` (S,3,240,320) images or (S,64,4,5) cached trunk features, `path_image` (S,1,128,320),
 `lidar` (S,1081), `planned_path` (S,P,2), `occlusion_labels` (S,2), `failure` (S,T).
 """
@@ -54,19 +57,33 @@ def stack_frames(items: list[dict[str, np.ndarray]]) -> dict[str, np.ndarray]:
 
 
 class _EpisodeFrames:
-    """Opens readers lazily in whichever process reads (one per episode, kept open)."""
+    """Opens readers lazily in whichever process reads (one per episode, kept open).
 
-    def __init__(self, episodes: list[EpisodeInfo]):
+    With `keep` (only when images are not needed) an episode is read once, whole and without its
+    images, and its frames are kept: `read` then slices them.
+    """
+
+    def __init__(self, episodes: list[EpisodeInfo], keep: bool = False):
         self.paths = [info.path for info in episodes]
+        self.keep = keep
         self._readers: dict[int, EpisodeReader] = {}
+        self._kept: dict[int, list[Frame]] = {}
 
     def read(self, episode: int, start: int, stop: int) -> list[Frame]:
         if episode not in self._readers:
             self._readers[episode] = EpisodeReader(self.paths[episode])
-        return self._readers[episode].frames_range(start, stop)
+        reader = self._readers[episode]
+        if not self.keep:
+            return reader.frames_range(start, stop)
+        if episode not in self._kept:
+            self._kept[episode] = list(reader.frames(with_images=False))
+        if not 0 <= start < stop <= len(self._kept[episode]):
+            raise IndexError(f"{self.paths[episode]}: frames {start}..{stop - 1} out of range "
+                             f"(0..{len(self._kept[episode]) - 1})")
+        return self._kept[episode][start:stop]
 
     def __getstate__(self) -> dict:
-        return {"paths": self.paths, "_readers": {}}
+        return {"paths": self.paths, "keep": self.keep, "_readers": {}, "_kept": {}}
 
 
 @dataclass
@@ -75,6 +92,10 @@ class SampleOptions:
     colour_jitter_p: float = 0.0
     cache: FeatureCache | None = None
     seed: int = 0
+    keep_frames: bool = False  # with the cache: keep each episode's decoded frames once read
+
+    def episode_frames(self, episodes: list[EpisodeInfo]) -> _EpisodeFrames:
+        return _EpisodeFrames(episodes, keep=self.keep_frames and self.cache is not None)
 
 
 class WindowDataset(torch.utils.data.Dataset):
@@ -82,7 +103,7 @@ class WindowDataset(torch.utils.data.Dataset):
     RebalancedSampler); the colour jitter is drawn from (seed, sample id)."""
 
     def __init__(self, episodes: list[EpisodeInfo], windows: list[Window], options: SampleOptions):
-        self.frames = _EpisodeFrames(episodes)
+        self.frames = options.episode_frames(episodes)
         self.windows = windows
         self.options = options
 
@@ -128,7 +149,7 @@ class EpisodeChunkDataset(torch.utils.data.Dataset):
     """Evaluation: chunks of whole episodes, in order, no augmentation. Read with batch size 1."""
 
     def __init__(self, episodes: list[EpisodeInfo], chunk_length: int, options: SampleOptions):
-        self.frames = _EpisodeFrames(episodes)
+        self.frames = options.episode_frames(episodes)
         self.chunks = episode_chunks(episodes, chunk_length)
         self.options = options
 

@@ -34,6 +34,7 @@ class DataSettings:
     flip_anomalous: bool = True  # failure flip augmentation (reference)
     colour_jitter_p: float = 0.5  # reference; only on the online path (no feature cache)
     feature_cache: bool = True  # cache the frozen trunk's outputs beside the episodes
+    keep_frames: bool = True  # with the cache: keep decoded frames (no images, ~7 KB each)
     batch_size: int = 16  # windows per batch
     eval_chunk_length: int = 64  # frames per evaluation chunk (state carried across chunks)
     num_workers: int = 0
@@ -91,7 +92,8 @@ class EpisodeDataModule(DataModule):
 
     def _options(self, jitter: float) -> SampleOptions:
         return SampleOptions(config=self.settings.preprocess, colour_jitter_p=jitter,
-                             cache=self.cache, seed=self.seed)
+                             cache=self.cache, seed=self.seed,
+                             keep_frames=self.settings.keep_frames)
 
     def train_dataloader(self):
         dataset = WindowDataset(self.splits["train"], self.windows,
