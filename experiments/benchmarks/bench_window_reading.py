@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from bench_training import simulated_episodes
 from roar_lab.build import datamodule_from_config, model_from_config
 from roar_lab.configs import compose_config
 from roar_lab.experiments.machine import cpu_name
@@ -35,14 +36,12 @@ from roar_lab.experiments.machine import cpu_name
 CPU_SCALE_WINDOWS = ["data.window_length=32", "data.window_stride=8", "data.batch_size=8"]
 
 
-def simulated_episodes(work: Path) -> Path:
-    for args in (["data_tools.simulate", "--preset", "demo", "--seed", "0", "--format", "rosbag1",
-                  "--out", str(work / "logs"), "--quiet"],
-                 ["data_tools.convert", "--format", "rosbag1", "--out", str(work / "episodes"),
-                  str(work / "logs")],
-                 ["roar_lab.label", str(work / "episodes")]):
-        subprocess.run([sys.executable, "-m", *args], check=True, stdout=subprocess.DEVNULL)
-    return work / "episodes"
+def labelled_episodes(work: Path) -> Path:
+    """The `demo` preset simulated and converted (bench_training.py's), then labelled."""
+    episodes = simulated_episodes(work)
+    subprocess.run([sys.executable, "-m", "roar_lab.label", str(episodes)], check=True,
+                   stdout=subprocess.DEVNULL)
+    return episodes
 
 
 def datasets(episodes: Path, trunk: Path | None, overrides: list[str], keep: bool):
@@ -92,7 +91,7 @@ def main() -> None:
     args = parser.parse_args()
     torch.set_num_threads(1)
     with tempfile.TemporaryDirectory() as tmp:
-        episodes = args.episodes or simulated_episodes(Path(tmp))
+        episodes = args.episodes or labelled_episodes(Path(tmp))
         datasets(episodes, args.camera_trunk, args.overrides, keep=False)  # builds the cache
         seconds = {False: [], True: []}
         samples = {}
