@@ -19,8 +19,6 @@ from __future__ import annotations
 
 import argparse
 import statistics
-import subprocess
-import sys
 import tempfile
 import time
 from pathlib import Path
@@ -34,14 +32,6 @@ from roar_lab.configs import compose_config
 from roar_lab.experiments.machine import cpu_name
 
 CPU_SCALE_WINDOWS = ["data.window_length=32", "data.window_stride=8", "data.batch_size=8"]
-
-
-def labelled_episodes(work: Path) -> Path:
-    """The `demo` preset simulated and converted (bench_training.py's), then labelled."""
-    episodes = simulated_episodes(work)
-    subprocess.run([sys.executable, "-m", "roar_lab.label", str(episodes)], check=True,
-                   stdout=subprocess.DEVNULL)
-    return episodes
 
 
 def datasets(episodes: Path, trunk: Path | None, overrides: list[str], keep: bool):
@@ -91,7 +81,7 @@ def main() -> None:
     args = parser.parse_args()
     torch.set_num_threads(1)
     with tempfile.TemporaryDirectory() as tmp:
-        episodes = args.episodes or labelled_episodes(Path(tmp))
+        episodes = args.episodes or simulated_episodes(Path(tmp))
         datasets(episodes, args.camera_trunk, args.overrides, keep=False)  # builds the cache
         seconds = {False: [], True: []}
         samples = {}
