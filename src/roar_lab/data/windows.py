@@ -2,9 +2,10 @@
 
 A training sample is a window of `length` contiguous frames of one episode (the paper uses 8,
 non-overlapping: stride = length), plus one ending on the episode's last frame where the stride
-does not reach it, so that no episode's failure is left out. A window is *anomalous* when any of
-its frames has a positive failure label (the robot fails within T steps of some frame in the
-window), *normal* otherwise.
+does not reach it, so that the failure of an episode at least `length` frames long is not left
+out; a shorter episode gives no window (docs/training.md, "Data"). A window is *anomalous* when
+any of its frames has a positive failure label (the robot fails within T steps of some frame in
+the window), *normal* otherwise.
 
 Rebalancing, redrawn every epoch from (seed, epoch): every anomalous window is used twice, as
 recorded and flipped left-right (the reference's failure flip augmentation); normal windows are
