@@ -94,13 +94,16 @@ class AnomalyTask(Module):
         self.val_threshold: float | None = None
 
     def batch_size_of(self, batch: dict[str, torch.Tensor]) -> int:
-        """Frames in a batch: a (B, S) window counts as B * S."""
+        """Frames in a batch: a (B, S) window counts as B * S, less its padding."""
+        if "frame_mask" in batch:
+            return int(batch["frame_mask"].sum())
         return int(batch["failure"].shape[0] * batch["failure"].shape[1])
 
     def _loss(self, outputs, batch) -> dict[str, torch.Tensor]:
         weights = self.loss_weights
         return compute_loss(outputs, batch["failure"], batch["occlusion_labels"],
-                            alpha=weights.alpha, beta=weights.beta, gamma=weights.gamma)
+                            alpha=weights.alpha, beta=weights.beta, gamma=weights.gamma,
+                            frame_mask=batch.get("frame_mask"))
 
     def training_step(self, batch, batch_idx):
         outputs = self.model.forward_sequence(batch_inputs(batch))

@@ -16,15 +16,18 @@ def info(frames: int, fails: bool, name: str = "ep") -> EpisodeInfo:
 
 def test_windows_are_contiguous_and_flag_anomalies():
     windows = make_windows([info(20, True), info(5, False), info(16, False)], length=8, stride=8)
-    # the stride leaves frames 16-19 of episode 0 out: a last window ends on its last frame
-    assert [(w.episode, w.start) for w in windows] == [(0, 0), (0, 8), (0, 12), (2, 0), (2, 8)]
+    # the stride leaves frames 16-19 of episode 0 out: a last window ends on its last frame;
+    # episode 1, shorter than a window, gives one window of its 5 frames
+    assert [(w.episode, w.start, w.length) for w in windows] == [
+        (0, 0, 8), (0, 8, 8), (0, 12, 8), (1, 0, 5), (2, 0, 8), (2, 8, 8)]
     # failure at frame 19: frames >= 10 have a positive label, so the later windows hit
-    assert [w.anomalous for w in windows] == [False, True, True, False, False]
+    assert [w.anomalous for w in windows] == [False, True, True, False, False, False]
+    assert make_windows([info(4, True)], length=8, stride=8)[0].anomalous
     assert len(make_windows([info(20, False)], length=8, stride=1)) == 13
 
 
 def test_every_episode_s_last_frame_is_in_a_window():
-    episodes = [info(frames, True) for frames in (8, 9, 15, 23, 31)]
+    episodes = [info(frames, True) for frames in (1, 5, 8, 9, 15, 23, 31)]
     for stride in (1, 3, 5, 8):
         windows = make_windows(episodes, length=8, stride=stride)
         for index, episode in enumerate(episodes):

@@ -168,3 +168,33 @@ def test_a_few_optimiser_steps_lower_the_loss():
         optimizer.step()
         losses.append(terms["anomaly"].item())  # the SVAE term of random scans has a high floor
     assert losses[-1] < 0.5 * losses[0]
+
+
+@pytest.mark.parametrize("name, kwargs", config_params())
+def test_a_padded_window_gives_the_loss_of_its_own_frames(name, kwargs):
+    """A short episode's window is padded after its last frame; with its frame mask the loss and
+    its gradient are those of the frames alone, whatever the padding holds."""
+    model = make_model(name, kwargs).eval()
+    padded = random_inputs(2, 5)
+    failures = torch.randint(0, 2, (2, 5, T), generator=torch.Generator().manual_seed(1)).float()
+    mask = torch.tensor([[1.0, 1.0, 1.0, 1.0, 1.0], [1.0, 1.0, 1.0, 0.0, 0.0]])
+    masked = compute_loss(model.forward_sequence(padded), failures, padded.occlusion_labels,
+                          frame_mask=mask)
+    masked["loss"].backward()
+    masked_grads = [p.grad.clone() for p in model.parameters() if p.grad is not None]
+    model.zero_grad()
+    own = [compute_loss(model.forward_sequence(window), failures[i:i + 1, :frames],
+                        window.occlusion_labels)
+           for i, frames in enumerate((5, 3))
+           for window in [dataclasses.replace(padded, **{
+               field.name: getattr(padded, field.name)[i:i + 1, :frames]
+               for field in dataclasses.fields(padded)
+               if field.name != "state" and getattr(padded, field.name) is not None})]]
+    weights = (5 / 8, 3 / 8)  # each window's share of the 8 kept frames
+    for term in masked:
+        expected = sum(w * terms[term] for w, terms in zip(weights, own))
+        torch.testing.assert_close(masked[term], expected)
+    sum(w * terms["loss"] for w, terms in zip(weights, own)).backward()
+    own_grads = [p.grad for p in model.parameters() if p.grad is not None]
+    for masked_grad, own_grad in zip(masked_grads, own_grads, strict=True):
+        torch.testing.assert_close(masked_grad, own_grad)

@@ -56,6 +56,18 @@ def stack_frames(items: list[dict[str, np.ndarray]]) -> dict[str, np.ndarray]:
     return {key: np.stack([item[key] for item in items]) for key in items[0]}
 
 
+def pad_window(sample: dict[str, np.ndarray], length: int) -> dict[str, np.ndarray]:
+    """A window's arrays zero-padded after its last frame to `length` frames, and `frame_mask`
+    (length,), 1 on the window's own frames: a short episode's window batches with the others,
+    the loss leaves the padding out, and its frames' recurrent state never sees the padding (it
+    comes after them)."""
+    frames = len(sample["failure"])
+    padded = {key: np.concatenate([value, np.zeros((length - frames, *value.shape[1:]), value.dtype)])
+              for key, value in sample.items()}
+    padded["frame_mask"] = (np.arange(length) < frames).astype(np.float32)
+    return padded
+
+
 class _EpisodeFrames:
     """Opens readers lazily in whichever process reads (one per episode, kept open).
 
@@ -102,10 +114,12 @@ class WindowDataset(torch.utils.data.Dataset):
     """Training windows. A sample id is `epoch * len(self) + 2 * window + flipped` (see
     RebalancedSampler); the colour jitter is drawn from (seed, sample id)."""
 
-    def __init__(self, episodes: list[EpisodeInfo], windows: list[Window], options: SampleOptions):
+    def __init__(self, episodes: list[EpisodeInfo], windows: list[Window], options: SampleOptions,
+                 length: int):
         self.frames = options.episode_frames(episodes)
         self.windows = windows
         self.options = options
+        self.length = length  # frames of every sample: shorter windows are padded to it
 
     def __len__(self) -> int:
         return 2 * len(self.windows)
@@ -124,7 +138,7 @@ class WindowDataset(torch.utils.data.Dataset):
             frames_slice = slice(window.start, window.start + window.length)
             sample["camera"] = options.cache.features(self.frames.paths[window.episode],
                                                       frames_slice, flipped)
-        return sample
+        return pad_window(sample, self.length)
 
 
 @dataclass(frozen=True)

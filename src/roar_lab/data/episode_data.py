@@ -97,7 +97,8 @@ class EpisodeDataModule(DataModule):
 
     def train_dataloader(self):
         dataset = WindowDataset(self.splits["train"], self.windows,
-                                self._options(self.settings.colour_jitter_p))
+                                self._options(self.settings.colour_jitter_p),
+                                self.settings.window_length)
         sampler = RebalancedSampler(self.windows, self.settings.normal_per_anomalous,
                                     self.settings.flip_anomalous, self.seed)
         return torch.utils.data.DataLoader(dataset, batch_size=self.settings.batch_size,

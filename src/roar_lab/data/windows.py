@@ -2,10 +2,10 @@
 
 A training sample is a window of `length` contiguous frames of one episode (the paper uses 8,
 non-overlapping: stride = length), plus one ending on the episode's last frame where the stride
-does not reach it, so that the failure of an episode at least `length` frames long is not left
-out; a shorter episode gives no window (docs/training.md, "Data"). A window is *anomalous* when
-any of its frames has a positive failure label (the robot fails within T steps of some frame in
-the window), *normal* otherwise.
+does not reach it; an episode shorter than `length` gives one window of all its frames (padded
+after its last frame when read, `roar_lab.data.dataset.pad_window`). So no episode's failure is
+left out. A window is *anomalous* when any of its frames has a positive failure label (the robot
+fails within T steps of some frame in the window), *normal* otherwise.
 
 Rebalancing, redrawn every epoch from (seed, epoch): every anomalous window is used twice, as
 recorded and flipped left-right (the reference's failure flip augmentation); normal windows are
@@ -81,17 +81,24 @@ class Window:
 
 def make_windows(episodes: list[EpisodeInfo], length: int, stride: int) -> list[Window]:
     """Windows of `length` frames every `stride` frames, and one that ends on the episode's last
-    frame (the failure, in an episode that ends in one) where the stride does not reach it;
-    episodes shorter than `length` give none."""
+    frame (the failure, in an episode that ends in one) where the stride does not reach it; an
+    episode shorter than `length` gives one window of all its frames."""
     windows = []
     for episode_index, info in enumerate(episodes):
-        starts = list(range(0, info.frames - length + 1, stride))
-        if starts and starts[-1] != info.frames - length:
-            starts.append(info.frames - length)
-        for start in starts:
-            anomalous = bool(info.failure[start:start + length].any())
-            windows.append(Window(episode_index, start, length, anomalous))
+        for start, span in _window_spans(info.frames, length, stride):
+            anomalous = bool(info.failure[start:start + span].any())
+            windows.append(Window(episode_index, start, span, anomalous))
     return windows
+
+
+def _window_spans(frames: int, length: int, stride: int) -> list[tuple[int, int]]:
+    """(start, length) of an episode's windows."""
+    if frames < length:
+        return [(0, frames)] if frames else []
+    starts = list(range(0, frames - length + 1, stride))
+    if starts[-1] != frames - length:
+        starts.append(frames - length)
+    return [(start, length) for start in starts]
 
 
 class RebalancedSampler(torch.utils.data.Sampler[int]):
