@@ -62,8 +62,9 @@ def pad_window(sample: dict[str, np.ndarray], length: int) -> dict[str, np.ndarr
     the loss leaves the padding out, and its frames' recurrent state never sees the padding (it
     comes after them)."""
     frames = len(sample["failure"])
-    padded = {key: np.concatenate([value, np.zeros((length - frames, *value.shape[1:]), value.dtype)])
-              for key, value in sample.items()}
+    padded = sample if frames == length else {  # a full window is not copied
+        key: np.concatenate([value, np.zeros((length - frames, *value.shape[1:]), value.dtype)])
+        for key, value in sample.items()}
     padded["frame_mask"] = (np.arange(length) < frames).astype(np.float32)
     return padded
 
