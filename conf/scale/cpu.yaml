@@ -5,9 +5,9 @@
 # and per epoch as 16-frame windows every 4 in batches of 16): on shorter windows ROAR's state,
 # carried over whole test episodes, turned unstable (8 frames: 2 of 3 seeds) or latched on one
 # long test episode (16 frames: 1 of 3 seeds; docs/training.md, "Learning diagnosis").
-# Tables I and III are 45 runs; a ROAR, PAAD, IO-ROAR or Graph Fusion run takes about 5 min with
+# Tables I and III are 45 runs; a ROAR, PAAD, IO-ROAR or Graph Fusion run takes 5-6 min with
 # another beside it, CNN-LSTM and NMFNet under 1 min: at 5 seeds, from an empty folder, Table I
-# took 75 min (data included) and Table III 44 min more on 2 cores (experiments/README.md).
+# took 80 min (data included) and Table III 44 min more on 2 cores (experiments/README.md).
 simulator:
   preset: cpu
   seed: 0
