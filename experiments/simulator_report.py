@@ -15,7 +15,8 @@
    horizon); the failure mechanisms and the causes of the true occlusions.
 6. Reference learner (`roar_lab.eval.reference`): gradient-boosted trees per horizon step on
    hand-made sensor features, memoryless and with history; test PR-AUC, and the false-alarm rate
-   on harmless total-occlusion frames at the threshold that gives recall 0.6.
+   on harmless total-occlusion frames at the threshold that gives recall 0.6, and the interval of
+   the ratio of those rates over resampled test episodes.
 """
 
 from __future__ import annotations
@@ -186,7 +187,9 @@ def _counts(values):
 def reference_learner(episodes: Path) -> None:
     """Memoryless and history reference learners: test PR-AUC and harmless-occlusion alarms."""
     from roar_lab.data.episode import EpisodeReader, list_episodes
-    from roar_lab.eval.reference import episode_features, evaluate_reference
+    from roar_lab.eval.bootstrap import format_interval
+    from roar_lab.eval.reference import (episode_features, evaluate_reference,
+                                         false_alarm_ratio_interval)
 
     start = time.perf_counter()
     split_features: dict[str, list] = {}
@@ -201,11 +204,14 @@ def reference_learner(episodes: Path) -> None:
     memoryless, history = results["memoryless"], results["history"]
     ratio = memoryless.false_alarm_rate / history.false_alarm_rate \
         if history.false_alarm_rate > 0 else float("inf")
+    spread = format_interval(*false_alarm_ratio_interval(
+        split_features["test"], memoryless.scores, history.scores), digits=2)
     print(f"  trees ({time.perf_counter() - start:.0f} s): test PR-AUC memoryless "
           f"{memoryless.pr_auc:.3f}, history {history.pr_auc:.3f} (target >= 0.70); "
           f"false alarms on {history.harmless_total_occlusion_frames} harmless total-occlusion "
           f"frames at recall 0.6: memoryless {memoryless.false_alarm_rate:.3f}, "
-          f"history {history.false_alarm_rate:.3f} (ratio {ratio:.2f}, target >= 2)")
+          f"history {history.false_alarm_rate:.3f} (ratio {ratio:.2f}, target >= 2; 95 % "
+          f"interval over the test episodes {spread})")
 
 
 def main() -> None:

@@ -8,7 +8,8 @@ import pytest
 
 from roar_lab.eval.metrics import threshold_at_recall
 from roar_lab.eval.reference import (FEATURE_NAMES, MISSING, EpisodeFeatures, ReferenceLearner,
-                                     false_alarm_rate, image_features, lidar_features,
+                                     false_alarm_rate, false_alarm_ratio_interval,
+                                     image_features, lidar_features,
                                      path_features, with_history)
 
 START, END = -0.75 * np.pi, 0.75 * np.pi
@@ -82,6 +83,33 @@ def test_false_alarms_count_harmless_total_occlusion_frames_only():
     assert frames == 2 and rate == 0.5  # frames 0 and 1 are harmless; only frame 0 alarms
     rate, frames = false_alarm_rate(labels, scores, np.zeros(5, bool))
     assert frames == 0 and np.isnan(rate)
+
+
+def _occluded_episode(history_alarms: int):
+    """10 frames, horizon 2: frames 0-3 harmless total occlusion (the memoryless scores alarm
+    on all four, the history scores on ``history_alarms``), the last two fail."""
+    failure = np.zeros((10, 2), np.uint8)
+    failure[8:] = 1
+    occlusion = np.zeros((10, 2), bool)
+    occlusion[:4] = True
+    memoryless = np.where(failure, 0.5, 0.1)
+    memoryless[:4] = 0.9
+    history = np.where(failure, 0.5, 0.1)
+    history[:history_alarms] = 0.9
+    return EpisodeFeatures(np.zeros((10, 1)), failure, occlusion), memoryless, history
+
+
+def _ratio_interval(*history_alarms: int, draws: int = 200):
+    episodes, memoryless, history = zip(*(_occluded_episode(n) for n in history_alarms))
+    return false_alarm_ratio_interval(list(episodes), np.concatenate(memoryless),
+                                      np.concatenate(history), draws=draws)
+
+
+def test_the_false_alarm_ratio_interval_resamples_whole_test_episodes():
+    assert _ratio_interval(2, 2, 2) == (2.0, 2.0)  # the same ratio in every episode
+    low, high = _ratio_interval(*[1, 3] * 4)  # ratio 2 over all, 4 or 4/3 episode by episode
+    assert 4 / 3 < low < 2.0 < high < 4.0
+    assert np.isnan(_ratio_interval(0, 0, draws=20)).all()  # no history alarm: no ratio
 
 
 def test_a_step_without_positive_training_labels_predicts_zero(caplog):

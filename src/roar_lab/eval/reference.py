@@ -11,7 +11,9 @@ Two variants:
   from the last frames of a drift into the row.
 
 ``false_alarm_rate`` asks what the paper's thesis asks: at the threshold that gives a detector a
-chosen recall, how many frames with both sensors occluded but no failure ahead raise an alarm.
+chosen recall, how many frames with both sensors occluded but no failure ahead raise an alarm;
+``false_alarm_ratio_interval`` says how far the memoryless / history ratio of those rates could
+move on another test split of the same world (a bootstrap over the test episodes).
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from .bootstrap import RunScores, bootstrap, draw_resamples, interval
 from .metrics import average_precision, threshold_at_recall
 
 log = logging.getLogger(__name__)
@@ -305,3 +308,30 @@ def evaluate_reference(train: list[EpisodeFeatures], test: list[EpisodeFeatures]
         results[variant] = ReferenceResult(variant, average_precision(labels, scores), rate,
                                            frames, scores)
     return results
+
+
+def false_alarm_ratio_interval(test: list[EpisodeFeatures], memoryless_scores: np.ndarray,
+                               history_scores: np.ndarray, recall: float = 0.6,
+                               draws: int = 1000, seed: int = 0) -> tuple[float, float]:
+    """95 % interval of the memoryless / history false-alarm ratio over resampled test episodes.
+
+    Each draw takes the test episodes with replacement (both learners' scores on the same
+    draw), sets each learner's threshold at ``recall`` on the drawn frames and divides the two
+    rates; draws without a failure, without a harmless total occlusion or in which the history
+    learner raises no alarm (an infinite ratio) are left out.
+    """
+    horizon = test[0].failure.shape[1]
+    labels = np.concatenate([np.c_[e.failure, e.total_occlusion] for e in test])
+    scores = np.concatenate([memoryless_scores, history_scores], axis=1)
+    episode = np.concatenate([np.full(len(e.failure), i) for i, e in enumerate(test)])
+
+    def ratio(drawn_labels: np.ndarray, drawn_scores: np.ndarray) -> float:
+        failure, total = drawn_labels[:, :horizon], drawn_labels[:, horizon].astype(bool)
+        if not failure.any():
+            return float("nan")
+        memoryless = false_alarm_rate(failure, drawn_scores[:, :horizon], total, recall)[0]
+        history = false_alarm_rate(failure, drawn_scores[:, horizon:], total, recall)[0]
+        return memoryless / history if history > 0 else float("nan")
+
+    resamples = draw_resamples(len(test), 1, draws, seed)
+    return interval(bootstrap([RunScores(labels, scores, episode)], [ratio], resamples))
