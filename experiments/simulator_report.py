@@ -35,6 +35,7 @@ import numpy as np
 from data_tools.simulate import generate, get_preset
 
 CENTRE_CONE_DEG = 10.0  # the heuristics look at beams within +-10 degrees of straight ahead
+CALM_FRAMES = 40  # a frame is calm when its run does not fail within this many frames
 
 
 def digest(folder: Path) -> dict[str, str]:
@@ -172,10 +173,11 @@ def occlusion_and_failures(splits: dict[str, list], window: int = 10) -> None:
             share = ", ".join(f"{k} {v} ({v / max(len(failed), 1):.0%})"
                               for k, v in mechanisms.most_common())
             print(f"  failure mechanisms: {share}")
-        if truth and "occlusion_cause" in truth[0]:
-            causes = _counts(c for t in truth for c in t["occlusion_cause"] if c)
-            print("  true occlusion frames by cause: "
-                  + ", ".join(f"{k} {v}" for k, v in causes.most_common()))
+        if truth and "camera_occlusion_cause" in truth[0]:
+            for sensor in ("camera", "lidar"):
+                causes = _counts(str(c) for t in truth for c in t[f"{sensor}_occlusion_cause"] if c)
+                print(f"  true {sensor} occlusion frames by cause: "
+                      + ", ".join(f"{k} {v}" for k, v in causes.most_common()))
 
 
 def _counts(values):
@@ -184,12 +186,13 @@ def _counts(values):
     return Counter(values)
 
 
-def reference_learner(episodes: Path) -> None:
-    """Memoryless and history reference learners: test PR-AUC and harmless-occlusion alarms."""
+def reference_learner(episodes: Path, test_arrays: list) -> None:
+    """Memoryless and history reference learners: test PR-AUC and harmless-occlusion alarms
+    (``test_arrays``: the test episodes' arrays in ``list_episodes`` order, for their truth)."""
     from roar_lab.data.episode import EpisodeReader, list_episodes
     from roar_lab.eval.bootstrap import format_interval
     from roar_lab.eval.reference import (episode_features, evaluate_reference,
-                                         false_alarm_ratio_interval)
+                                         false_alarm_ratio_interval, false_alarms_by_context)
 
     start = time.perf_counter()
     split_features: dict[str, list] = {}
@@ -212,6 +215,33 @@ def reference_learner(episodes: Path) -> None:
           f"frames at recall 0.6: memoryless {memoryless.false_alarm_rate:.3f}, "
           f"history {history.false_alarm_rate:.3f} (ratio {ratio:.2f}, target >= 2; 95 % "
           f"interval over the test episodes {spread})")
+    if all(a.truth is not None and "camera_occlusion_cause" in a.truth for a in test_arrays):
+        labels = np.concatenate([a.failure for a in test_arrays])
+        total = np.concatenate([a.camera_occluded & a.lidar_occluded for a in test_arrays])
+        context = np.concatenate([occlusion_context(a) for a in test_arrays])
+        print("  their false alarms by what covers the sensors and how far the run's failure is "
+              "(frames: alarms memoryless / history):")
+        counts = {variant: false_alarms_by_context(labels, result.scores, total, context)
+                  for variant, result in results.items()}
+        for name, (frames, alarms) in counts["memoryless"].items():
+            print(f"    {name}: {frames}: {alarms} / {counts['history'][name][1]}")
+
+
+def occlusion_context(arrays, calm_frames: int = CALM_FRAMES) -> np.ndarray:
+    """Per frame: the true causes of its occlusions and whether its run fails within
+    ``calm_frames`` (harmless frames of a failing run are 10 or more frames before the failure)."""
+    frames = len(arrays.failure)
+    fails = bool(arrays.failure[-1].all())
+    names = []
+    for index in range(frames):
+        causes = {str(arrays.truth[f"{sensor}_occlusion_cause"][index])
+                  for sensor in ("camera", "lidar")} - {""}
+        covered = "hanging_leaf" if causes == {"hanging_leaf"} else \
+            "+".join(sorted(causes - {"hanging_leaf"})) or "clear"
+        near = fails and frames - 1 - index <= calm_frames
+        names.append(f"{covered}, " + (f"within {calm_frames} frames of a failure" if near
+                                       else "calm"))
+    return np.array(names)
 
 
 def main() -> None:
@@ -235,7 +265,7 @@ def main() -> None:
     labeller_agreement(splits)
     difficulty(splits)
     occlusion_and_failures(splits)
-    reference_learner(episodes)
+    reference_learner(episodes, splits["test"])
 
 
 if __name__ == "__main__":

@@ -9,7 +9,7 @@ import pytest
 from roar_lab.eval.metrics import threshold_at_recall
 from roar_lab.eval.reference import (FEATURE_NAMES, MISSING, EpisodeFeatures, ReferenceLearner,
                                      false_alarm_rate, false_alarm_ratio_interval,
-                                     image_features, lidar_features,
+                                     false_alarms_by_context, image_features, lidar_features,
                                      path_features, with_history)
 
 START, END = -0.75 * np.pi, 0.75 * np.pi
@@ -83,6 +83,17 @@ def test_false_alarms_count_harmless_total_occlusion_frames_only():
     assert frames == 2 and rate == 0.5  # frames 0 and 1 are harmless; only frame 0 alarms
     rate, frames = false_alarm_rate(labels, scores, np.zeros(5, bool))
     assert frames == 0 and np.isnan(rate)
+
+
+def test_false_alarms_by_context_split_the_same_count():
+    labels = np.array([[0, 0], [0, 0], [0, 1], [1, 1], [0, 0], [0, 0]])
+    scores = np.array([[0.9, 0.9], [0.1, 0.2], [0.8, 0.8], [0.9, 0.9], [0.95, 0.1], [0.1, 0.9]])
+    total = np.array([True, True, True, False, False, True])
+    context = np.array(["leaf", "contact", "leaf", "leaf", "leaf", "leaf"])
+    counts = false_alarms_by_context(labels, scores, total, context, recall=0.6)
+    assert counts == {"contact": (1, 0), "leaf": (2, 2)}  # frames 2-4 are not harmless ones
+    rate, frames = false_alarm_rate(labels, scores, total, recall=0.6)
+    assert frames == 3 and rate == 2 / 3
 
 
 def _occluded_episode(history_alarms: int):

@@ -13,7 +13,9 @@ Two variants:
 ``false_alarm_rate`` asks what the paper's thesis asks: at the threshold that gives a detector a
 chosen recall, how many frames with both sensors occluded but no failure ahead raise an alarm;
 ``false_alarm_ratio_interval`` says how far the memoryless / history ratio of those rates could
-move on another test split of the same world (a bootstrap over the test episodes).
+move on another test split of the same world (a bootstrap over the test episodes);
+``false_alarms_by_context`` counts the alarms per situation the caller names (what covers the
+sensors, how far the next failure is).
 """
 
 from __future__ import annotations
@@ -279,12 +281,29 @@ def false_alarm_rate(labels: np.ndarray, scores: np.ndarray, total_occlusion: np
     A frame is harmless when none of its horizon labels is set; it raises an alarm when any of
     its step scores is at or above the threshold.
     """
-    threshold = threshold_at_recall(labels, scores, recall)
-    harmless = total_occlusion & ~np.asarray(labels, dtype=bool).any(axis=1)
+    harmless, alarm = _harmless_alarms(labels, scores, total_occlusion, recall)
     if not harmless.any():
         return float("nan"), 0
-    alarms = (np.asarray(scores)[harmless] >= threshold).any(axis=1)
-    return float(alarms.mean()), int(harmless.sum())
+    return float(alarm[harmless].mean()), int(harmless.sum())
+
+
+def false_alarms_by_context(labels: np.ndarray, scores: np.ndarray, total_occlusion: np.ndarray,
+                            context: np.ndarray, recall: float = 0.6) -> dict[str, tuple[int, int]]:
+    """{context: (harmless total-occlusion frames, alarms among them)}, as in
+    ``false_alarm_rate``; ``context`` names each frame's situation (what covers the sensors,
+    how far the failure is), so that the alarms can be traced to where they come from."""
+    harmless, alarm = _harmless_alarms(labels, scores, total_occlusion, recall)
+    context = np.asarray(context)
+    return {name: (int(np.sum(harmless & (context == name))),
+                   int(np.sum(alarm & harmless & (context == name))))
+            for name in sorted(set(context[harmless].tolist()))}
+
+
+def _harmless_alarms(labels, scores, total_occlusion, recall):
+    """(frames, ) masks: harmless total occlusion, and any step score at the recall threshold."""
+    threshold = threshold_at_recall(labels, scores, recall)
+    harmless = np.asarray(total_occlusion, dtype=bool) & ~np.asarray(labels, dtype=bool).any(axis=1)
+    return harmless, (np.asarray(scores) >= threshold).any(axis=1)
 
 
 @dataclass

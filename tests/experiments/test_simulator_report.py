@@ -1,0 +1,37 @@
+"""experiments/simulator_report.py: where the harmless total occlusions come from."""
+
+import importlib.util
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+
+REPORT = Path(__file__).parents[2] / "experiments" / "simulator_report.py"
+
+
+def _report():
+    spec = importlib.util.spec_from_file_location("simulator_report", REPORT)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def _run(fails: bool):
+    """Six frames, horizon 2, with the truth's occlusion causes of each sensor."""
+    failure = np.zeros((6, 2), np.uint8)
+    if fails:
+        failure[4, 1] = failure[5] = 1
+    truth = {"camera_occlusion_cause": np.array(["hanging_leaf", "canopy_contact", "", "mud",
+                                                 "", ""]),
+             "lidar_occlusion_cause": np.array(["hanging_leaf", "canopy_contact", "weeds",
+                                                "hanging_leaf", "", "blocked"])}
+    return SimpleNamespace(failure=failure, truth=truth)
+
+
+def test_each_frame_is_named_by_what_covers_it_and_how_far_the_failure_is():
+    occlusion_context = _report().occlusion_context
+    within = "within 3 frames of a failure"
+    assert occlusion_context(_run(fails=True), calm_frames=3).tolist() == [
+        "hanging_leaf, calm", "canopy_contact, calm", f"weeds, {within}", f"mud, {within}",
+        f"clear, {within}", f"blocked, {within}"]
+    assert all(name.endswith(", calm") for name in occlusion_context(_run(fails=False), 3))
