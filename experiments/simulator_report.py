@@ -15,8 +15,9 @@
    horizon); the failure mechanisms and the causes of the true occlusions.
 6. Reference learner (`roar_lab.eval.reference`): gradient-boosted trees per horizon step on
    hand-made sensor features, memoryless and with history; test PR-AUC, and the false-alarm rate
-   on harmless total-occlusion frames at the threshold that gives recall 0.6, and the interval of
-   the ratio of those rates over resampled test episodes.
+   on harmless total-occlusion frames at the threshold that gives recall 0.6, the interval of
+   the ratio of those rates over resampled test episodes, and those false alarms by what covers
+   the sensors (the truth's causes) and whether the run fails within 40 frames.
 """
 
 from __future__ import annotations
@@ -216,8 +217,8 @@ def reference_learner(episodes: Path, test_arrays: list) -> None:
           f"history {history.false_alarm_rate:.3f} (ratio {ratio:.2f}, target >= 2; 95 % "
           f"interval over the test episodes {spread})")
     if all(a.truth is not None and "camera_occlusion_cause" in a.truth for a in test_arrays):
-        labels = np.concatenate([a.failure for a in test_arrays])
-        total = np.concatenate([a.camera_occluded & a.lidar_occluded for a in test_arrays])
+        labels = np.concatenate([e.failure for e in split_features["test"]])
+        total = np.concatenate([e.total_occlusion for e in split_features["test"]])
         context = np.concatenate([occlusion_context(a) for a in test_arrays])
         print("  their false alarms by what covers the sensors and how far the run's failure is "
               "(frames: alarms memoryless / history):")

@@ -300,7 +300,7 @@ def false_alarms_by_context(labels: np.ndarray, scores: np.ndarray, total_occlus
 
 
 def _harmless_alarms(labels, scores, total_occlusion, recall):
-    """(frames, ) masks: harmless total occlusion, and any step score at the recall threshold."""
+    """(frames,) masks: harmless total occlusion, and any step score at the recall threshold."""
     threshold = threshold_at_recall(labels, scores, recall)
     harmless = np.asarray(total_occlusion, dtype=bool) & ~np.asarray(labels, dtype=bool).any(axis=1)
     return harmless, (np.asarray(scores) >= threshold).any(axis=1)
