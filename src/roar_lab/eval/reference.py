@@ -293,10 +293,10 @@ def false_alarms_by_context(labels: np.ndarray, scores: np.ndarray, total_occlus
     ``false_alarm_rate``; ``context`` names each frame's situation (what covers the sensors,
     how far the failure is), so that the alarms can be traced to where they come from."""
     harmless, alarm = _harmless_alarms(labels, scores, total_occlusion, recall)
-    context = np.asarray(context)
-    return {name: (int(np.sum(harmless & (context == name))),
-                   int(np.sum(alarm & harmless & (context == name))))
-            for name in sorted(set(context[harmless].tolist()))}
+    context, alarm = np.asarray(context)[harmless], alarm[harmless]
+    names, frames = np.unique(context, return_counts=True)
+    return {str(name): (int(count), int(alarm[context == name].sum()))
+            for name, count in zip(names, frames)}
 
 
 def _harmless_alarms(labels, scores, total_occlusion, recall):
