@@ -127,7 +127,10 @@ def step_stamp_ns(start_ns: int, index: int) -> int:
 
 
 class LogSimulation:
-    def __init__(self, spec: LogSpec):
+    """One log's steps. Without ``camera`` no image is rendered (``Step.jpeg`` is None) and
+    everything else is the same: the camera steers nothing."""
+
+    def __init__(self, spec: LogSpec, camera: bool = True):
         self.spec = spec
         field_rng = np.random.default_rng(spec.field_seed_sequence())
         streams = [np.random.default_rng(s) for s in spec.seed_sequence().spawn(6)]
@@ -147,7 +150,7 @@ class LogSimulation:
         self.controller = Controller(perception_rng)
         self.occlusions = OcclusionEvents(occlusion_rng)
         self.lighting = Lighting(self.world, light_rng)
-        self.camera = Camera(self.world, texture_rng)
+        self.camera = Camera(self.world, texture_rng) if camera else None
 
     def steps(self, render_manual: bool = True) -> Iterator[Step]:
         """The logged steps in order; manual steps carry no sensor data unless render_manual."""
@@ -261,8 +264,10 @@ class LogSimulation:
             and abs(self.lateral_trail[0]) > DRIFT_PRECURSOR_M
         return "drift" if drifting else "slip"
 
-    def _sense(self, index: int, occlusion: Occlusion, light) -> tuple[bytes, np.ndarray, bool]:
-        """JPEG, scan, and whether vegetation or an obstacle blocks the LiDAR's view."""
+    def _sense(self, index: int, occlusion: Occlusion, light) -> tuple[bytes | None, np.ndarray,
+                                                                      bool]:
+        """JPEG (None without a camera), scan, and whether vegetation or an obstacle blocks the
+        LiDAR's view."""
         rng = np.random.default_rng([*self.sensor_key, index])
         s = self.robot.state
         pitch = s.pitch + s.bump + s.sink
@@ -273,6 +278,8 @@ class LogSimulation:
         ranges = lidar.measure(exact, rng)
         if occlusion.lidar is not None:
             ranges = occlusion.lidar.apply(ranges, rng)
+        if self.camera is None:
+            return None, ranges, blocked
         image = self.camera.render(CameraPose(s.x, s.y, CAMERA_HEIGHT_M, s.yaw, pitch, s.roll),
                                    light)
         if occlusion.lens is not None:
