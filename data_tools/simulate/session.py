@@ -179,8 +179,8 @@ class LogSimulation:
                        run if autonomous else -1, failure, mechanism, jpeg, ranges, plan,
                        self._truth(occlusion, blocked))
             frames += autonomous
-            if frames >= self.spec.frame_budget:
-                return
+            if frames >= self.spec.frame_budget and not failure:
+                return  # a failure on the last frame is followed by its take-over step
             if failure:
                 run += 1
                 manual_left = int(self.physics_rng.integers(*MANUAL_STEPS))

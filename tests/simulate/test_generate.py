@@ -1,11 +1,12 @@
 """Determinism, resuming, conflicts and atomic output."""
 
+import dataclasses
 import filecmp
 import json
 
 import pytest
 
-from data_tools.simulate import generate, output
+from data_tools.simulate import generate, get_preset, output, plan_logs
 from data_tools.simulate.generate import OutputConflict
 from data_tools.simulate.session import LogSimulation, LogSpec
 
@@ -27,6 +28,17 @@ def test_different_seeds_differ():
     first = [s.jpeg for s in LogSimulation(spec).steps()][:5]
     other = [s.jpeg for s in LogSimulation(LogSpec("train", 0, 0, 1, 3.0, 6.0, 10**6)).steps()][:5]
     assert first != other
+
+
+def test_a_log_whose_last_frame_is_a_failure_ends_with_the_take_over():
+    spec = next(s for s in plan_logs(get_preset("tiny"), 0) if s.split == "test")
+    steps = LogSimulation(spec, camera=False).steps(render_manual=False)
+    first_failure = next(n for n, step in enumerate(
+        (step for step in steps if step.autonomous), start=1) if step.failure)
+    ended = list(LogSimulation(dataclasses.replace(spec, frame_budget=first_failure),
+                               camera=False).steps(render_manual=False))
+    assert sum(step.autonomous for step in ended) == first_failure
+    assert ended[-2].failure and not ended[-1].autonomous  # the converters see the take-over
 
 
 def test_formats_share_the_physics(tiny_bags, tiny_paad):
