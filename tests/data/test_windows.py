@@ -60,3 +60,16 @@ def test_validation_split_is_by_episode_and_keeps_failures():
     assert len(train) + len(val) == 30
     assert any(e.failure.any() for e in val) and any(not e.failure.any() for e in val)
     assert 0.15 <= sum(e.frames for e in val) / 900 <= 0.3
+
+
+def test_validation_never_takes_every_training_episode_of_a_kind():
+    """A short episode drawn first would otherwise take its kind's last one along with it."""
+    episodes = [info(35, True, "a"), info(2, False, "b"), info(73, True, "c"),
+                info(110, False, "d")]
+    for seed in range(20):
+        train, val = split_validation(episodes, 0.2, seed=seed)
+        assert any(e.failure.any() for e in train) and any(not e.failure.any() for e in train)
+        assert any(e.failure.any() for e in val) and any(not e.failure.any() for e in val)
+    train, val = split_validation([info(30, True, "lone"), info(30, False, "x"),
+                                   info(30, False, "y")], 0.2, seed=0)
+    assert len(val) == 2 and "lone" in {e.path.stem for e in val}  # a lone one is held out

@@ -53,7 +53,8 @@ def split_validation(train: list[EpisodeInfo], fraction: float, seed: int
     """Hold out about `fraction` of the training frames as whole episodes (never by frame).
 
     Episodes that end in a failure and those that do not are held out in the same proportion, so
-    the validation split has failures to select checkpoints and thresholds on.
+    the validation split has failures to select checkpoints and thresholds on; of each kind at
+    least one episode stays for training where there are two or more.
     """
     rng = np.random.default_rng(seed)
     held_out: list[int] = []
@@ -62,7 +63,7 @@ def split_validation(train: list[EpisodeInfo], fraction: float, seed: int
         order = rng.permutation(group)
         total = sum(train[i].frames for i in group)
         taken = 0
-        for index in order:
+        for index in order[: max(len(group) - 1, 1)]:
             if taken >= fraction * total:
                 break
             held_out.append(int(index))
