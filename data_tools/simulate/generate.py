@@ -22,7 +22,7 @@ from . import output, paad_writer, rosbag1_writer
 from .presets import HORIZON, LOG_RATE_HZ, Preset, get_preset
 from .session import SPLIT_CODES, LogSimulation, LogSpec
 
-SIMULATOR_VERSION = "2"
+SIMULATOR_VERSION = "3"
 FORMATS = ("rosbag1", "paad")
 
 

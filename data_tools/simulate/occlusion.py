@@ -6,8 +6,8 @@ Two kinds of cause, so that one frame of occlusion is ambiguous and the recent p
 - caused by the situation (``Situation``): the body pushing into the canopy of a row
   (``canopy_contact``, more likely the deeper it goes), the sensors inside a weed patch taller
   than them (``weeds``), mud thrown up onto the lens while the wheels spin in it (``mud``).
-The paper gives no rates; these give 10-12 % of frames with each sensor occluded (paper preset),
-about 7 % with both, of which three quarters are harmless.
+The paper gives no rates; these give about 15 % of frames with each sensor occluded (paper
+preset), 11-13 % with both, of which about four fifths are harmless (docs/simulator.md).
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ from .lidar import BEAM_ANGLES, RANGE_MIN_M
 from .robot import CAMERA_HEIGHT_M, LIDAR_HEIGHT_M
 
 OCCLUSION_CAUSES = ("hanging_leaf", "canopy_contact", "weeds", "mud")  # module docstring
-START_RATE = {"camera": 0.012, "lidar": 0.012, "both": 0.045}  # hanging leaves, per frame
+START_RATE = {"camera": 0.012, "lidar": 0.012, "both": 0.065}  # hanging leaves, per frame
 SHORT_DURATIONS = (1, 2, 3)
 SHORT_WEIGHTS = (0.6, 0.3, 0.1)
 LONG_FRACTION = 0.03  # events lasting 4-8 frames
@@ -35,7 +35,7 @@ CONTACT_FULL_M = 0.08
 CONTACT_MAX_P = 0.5
 CONTACT_SENSORS = {"both": 0.5, "lidar": 0.25, "camera": 0.25}  # what a contact covers
 CONTACT_DURATIONS = (1, 2)
-WEEDS_P = 0.6  # per frame, for each sensor the weeds around it overtop
+WEEDS_P = 0.5  # per frame, for each sensor the weeds around it overtop
 MUD_SPLASH_P = 0.3  # per frame, times the mud's drag
 MUD_DURATIONS = (2, 6)
 

@@ -60,12 +60,12 @@ PRESETS: dict[str, Preset] = {
             "tiny",
             "a few hundred frames for tests and CI (denser hazards so that a few failures occur)",
             (
-                # Three times the hazards; with a handful of failures per split a seed lands
-                # anywhere between about 5 and 40 % anomalous (seed 0: 9 % train, 36 % test).
+                # About three times the hazards; with a handful of failures per split a seed
+                # lands anywhere between 0 and 40 % anomalous (seed 0: 9 % train, 18 % test).
                 SplitSpec("train", fields=1, rows_per_field=2, frames=220, anomaly_fraction=0.18,
-                          hazard_scale=3.0, frames_per_metre=2.5),
+                          hazard_scale=3.3, frames_per_metre=2.5),
                 SplitSpec("test", fields=1, rows_per_field=1, frames=110, anomaly_fraction=0.18,
-                          hazard_scale=3.0, frames_per_metre=2.5),
+                          hazard_scale=3.3, frames_per_metre=2.5),
             ),
         ),
         Preset(
@@ -73,11 +73,11 @@ PRESETS: dict[str, Preset] = {
             "a few thousand frames with the paper's label rates",
             (
                 SplitSpec("train", fields=2, rows_per_field=3, frames=2400,
-                          anomaly_fraction=0.0772, hazard_scale=1.05, frames_per_metre=5.2),
+                          anomaly_fraction=0.0772, hazard_scale=1.15, frames_per_metre=5.2),
                 # 1,200 test frames: enough failures (about a dozen) for a test score that means
                 # something on a 15-minute CPU demo.
                 SplitSpec("test", fields=2, rows_per_field=2, frames=1200,
-                          anomaly_fraction=0.1013, hazard_scale=1.5, frames_per_metre=4.7),
+                          anomaly_fraction=0.1013, hazard_scale=1.65, frames_per_metre=4.7),
             ),
         ),
         Preset(
@@ -85,9 +85,9 @@ PRESETS: dict[str, Preset] = {
             "twice the demo preset: the experiments' cpu scale (Tables I and III in about 2 h)",
             (
                 SplitSpec("train", fields=3, rows_per_field=3, frames=4800,
-                          anomaly_fraction=0.0772, hazard_scale=1.05, frames_per_metre=5.2),
+                          anomaly_fraction=0.0772, hazard_scale=1.15, frames_per_metre=5.2),
                 SplitSpec("test", fields=3, rows_per_field=2, frames=2400,
-                          anomaly_fraction=0.1013, hazard_scale=1.5, frames_per_metre=4.7),
+                          anomaly_fraction=0.1013, hazard_scale=1.65, frames_per_metre=4.7),
             ),
         ),
         Preset(
@@ -96,10 +96,10 @@ PRESETS: dict[str, Preset] = {
             (
                 # Paper: 29,284 training samples, 2,262 anomalous (7.72 %); PAAD README: 5 days.
                 SplitSpec("train", fields=5, rows_per_field=8, frames=29_284,
-                          anomaly_fraction=0.0772, hazard_scale=1.05, frames_per_metre=5.2),
+                          anomaly_fraction=0.0772, hazard_scale=1.15, frames_per_metre=5.2),
                 # Paper: 6,869 test samples, 696 anomalous (10.13 %); PAAD README: 2 other days.
                 SplitSpec("test", fields=2, rows_per_field=5, frames=6_869,
-                          anomaly_fraction=0.1013, hazard_scale=1.5, frames_per_metre=4.7),
+                          anomaly_fraction=0.1013, hazard_scale=1.65, frames_per_metre=4.7),
             ),
         ),
     )

@@ -38,14 +38,14 @@ class HazardKind:
 
 # Heights are relative to the robot (robot.py): ground clearance 0.08 m, LiDAR plane at 0.16 m.
 HAZARDS = (
-    HazardKind("rock", 1.3, (0.07, 0.19), (0.20, 0.32), True, (0.0, 0.0), 0.28),
+    HazardKind("rock", 0.75, (0.07, 0.19), (0.20, 0.32), True, (0.0, 0.0), 0.28),
     HazardKind("low_rock", 0.12, (0.06, 0.14), (0.09, 0.145), True, (0.0, 0.0), 0.25),
-    HazardKind("debris", 0.5, (0.08, 0.17), (0.18, 0.40), True, (0.0, 0.0), 0.26),
+    HazardKind("debris", 0.3, (0.08, 0.17), (0.18, 0.40), True, (0.0, 0.0), 0.26),
     HazardKind("pebble", 4.0, (0.03, 0.07), (0.02, 0.06), False, (0.0, 0.05), 0.30),
     HazardKind("fallen_stalk", 3.0, (0.30, 0.55), (0.03, 0.05), False, (0.05, 0.15), 0.10),
     # Sparse clumps slow the robot down; dense patches (twice the stems) fill the lane and hold it.
     HazardKind("weeds", 3.0, (0.10, 0.24), (0.10, 0.22), False, (0.15, 0.5), 0.30),
-    HazardKind("dense_weeds", 1.1, (0.28, 0.45), (0.35, 0.70), False, (0.96, 0.995), 0.08),
+    HazardKind("dense_weeds", 1.7, (0.28, 0.45), (0.35, 0.70), False, (0.96, 0.995), 0.08),
     HazardKind("mud", 2.2, (0.30, 0.90), (0.0, 0.0), False, (0.20, 0.55), 0.15),
 )
 # Mud is shallow (it slows the robot: kind.drag) or deep (it holds it fast).
@@ -55,7 +55,7 @@ WEED_KINDS = tuple(WEED_STEMS)
 # Lodged stretches: after wind, the plants of one row lean far into the lane. The controller's
 # row fit follows the leaning stalks and reads that row line closer than it is, so the robot is
 # steered away from it, towards the other row; a strong pull takes it into the stalks.
-LODGING_PER_100M = 2.6  # at hazard_scale 1
+LODGING_PER_100M = 1.8  # at hazard_scale 1
 LODGING_LENGTH_M = (6.0, 12.0)
 LODGING_LEAN_RAD = (0.35, 0.6)  # 20-35 degrees into the lane
 # How far the row fit is pulled at full strength: a little (the robot passes off-centre) or,
@@ -213,8 +213,15 @@ def build_row(field: FieldParams, length_m: float, hazard_scale: float,
     return RowWorld(field, length_m, stalks, leaves, hazards, circles, shade_zones, lodging)
 
 
+def _count(expected: float, rng) -> int:
+    """How many of a thing a row gets: its expected number, rounded up or down at random
+    (rather than a Poisson draw), so that a split's failures vary less from seed to seed."""
+    whole = int(expected)
+    return whole + int(rng.random() < expected - whole)
+
+
 def _make_lodging(length_m: float, hazard_scale: float, rng) -> np.ndarray:
-    count = rng.poisson(LODGING_PER_100M * hazard_scale * length_m / 100.0)
+    count = _count(LODGING_PER_100M * hazard_scale * length_m / 100.0, rng)
     start = np.sort(rng.uniform(4.0, max(4.5, length_m - 3.0), count))
     end = start + rng.uniform(*LODGING_LENGTH_M, count)
     side = np.where(rng.random(count) < 0.5, 1.0, -1.0)
@@ -330,7 +337,7 @@ def _make_leaves(field: FieldParams, stalks: Stalks, rng) -> Leaves:
 def _make_hazards(length_m: float, hazard_scale: float, rng) -> Hazards:
     rows = []
     for kind_index, kind in enumerate(HAZARDS):
-        count = rng.poisson(kind.per_100m * hazard_scale * length_m / 100.0)
+        count = _count(kind.per_100m * hazard_scale * length_m / 100.0, rng)
         for _ in range(count):
             rows.append(_draw_hazard(kind_index, kind, length_m, rng))
     rows.sort(key=lambda r: r["x"])

@@ -101,10 +101,11 @@ def test_dense_weeds_are_seen_coming_then_cover_the_sensors_and_hold_the_robot()
 
 
 def test_a_sparse_weed_clump_is_driven_through_not_around():
-    """Mostly: the controller tells vegetation by its porosity, and a clump seen through a few
-    beams now and then looks solid (then the robot slows to a creep, as before a blockage)."""
+    """In about half the runs: the controller tells vegetation by its porosity, and a clump
+    seen through a few beams often looks solid (then the robot slows to a creep, as before a
+    blockage, or steers round it)."""
     driven_through = 0
-    for seed in range(6):
+    for seed in range(10):
         run = first_run(simulation([("weeds", 5.0, 0.0, 0.15, 0.25, 0.3)], length_m=12.0,
                                    seed=seed))
         approach = [s for s in run if 1.0 < s.truth.obstacle_distance_m < 2.0]
