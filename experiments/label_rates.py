@@ -13,14 +13,15 @@ seeds and how many seeds land within TOLERANCE of the preset's target.
 from __future__ import annotations
 
 import argparse
-import multiprocessing
 import statistics
 from collections import Counter
 
 from data_tools.simulate import get_preset, plan_logs
+from data_tools.simulate.generate import map_jobs
 from data_tools.simulate.labels import anomalous_count
 from data_tools.simulate.presets import HORIZON
 from data_tools.simulate.session import LogSimulation, LogSpec
+from roar_lab.argtypes import positive_int
 
 TOLERANCE = 0.015  # label rates within 1.5 points of the target
 
@@ -42,7 +43,7 @@ def split_rates(preset: str, seed: int, splits: list[str], jobs: int) -> dict[st
     """{split: frames, failures, anomalous fraction, mechanism counts} of one seed."""
     specs = [spec for spec in plan_logs(get_preset(preset), seed) if spec.split in splits]
     out = {split: {"lengths": [], "failed": [], "mechanisms": Counter()} for split in splits}
-    for split, lengths, failed, mechanisms in _map(log_runs, specs, jobs):
+    for split, lengths, failed, mechanisms in map_jobs(log_runs, specs, jobs, ordered=False):
         out[split]["lengths"] += lengths
         out[split]["failed"] += failed
         out[split]["mechanisms"].update(mechanisms)
@@ -51,15 +52,6 @@ def split_rates(preset: str, seed: int, splits: list[str], jobs: int) -> dict[st
         runs.update(frames=frames, failures=sum(runs["failed"]),
                     anomalous=anomalous_count(runs["lengths"], runs["failed"], HORIZON) / frames)
     return out
-
-
-def _map(function, items, jobs: int):
-    """``function`` over ``items`` in ``jobs`` spawned processes (in this one when jobs is 1)."""
-    if jobs == 1:
-        yield from map(function, items)
-        return
-    with multiprocessing.get_context("spawn").Pool(jobs) as pool:
-        yield from pool.imap_unordered(function, items)
 
 
 def seed_list(text: str) -> list[int]:
@@ -83,7 +75,7 @@ def main(argv=None) -> None:
     parser.add_argument("--preset", default="paper")
     parser.add_argument("--seeds", type=seed_list, default=seed_list("0-15"))
     parser.add_argument("--splits", default=None, help="comma-separated (default: all)")
-    parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--jobs", type=positive_int, default=2)
     args = parser.parse_args(argv)
     preset = get_preset(args.preset)
     targets = {split.name: split.anomaly_fraction for split in preset.splits}

@@ -127,7 +127,7 @@ def _generate_bags(preset, specs, out, manifest, jobs, bar) -> None:
         folder = out / spec.split
         folder.mkdir(exist_ok=True)
         todo.append((spec, folder, _log_meta(spec, preset)))
-    for name, summary in _map(_bag_job, todo, jobs, ordered=False):
+    for name, summary in map_jobs(_bag_job, todo, jobs, ordered=False):
         manifest["units"][name] = summary
         output.write_manifest(out, manifest)
         bar.update(summary["frames"])
@@ -149,7 +149,7 @@ def _generate_paad(preset, specs, out, manifest, jobs, bar) -> None:
                  if spec.split == split.name]
     remaining = {name: sum(1 for spec, _ in todo if spec.split == name) for name in writers}
     try:
-        for log in _map(_paad_job, todo, jobs, ordered=True):
+        for log in map_jobs(_paad_job, todo, jobs, ordered=True):
             split = log.spec.split
             writers[split].add(log)
             bar.update(len(log.rows))
@@ -170,7 +170,7 @@ def _single_threaded() -> None:
     cv2.setNumThreads(1)
 
 
-def _map(function, items, jobs: int, ordered: bool):
+def map_jobs(function, items, jobs: int, ordered: bool):
     """Apply ``function`` to ``items`` in ``jobs`` processes (in this one when jobs is 1)."""
     if jobs == 1 or len(items) <= 1:
         yield from map(function, items)
