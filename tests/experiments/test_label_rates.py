@@ -1,23 +1,17 @@
 """experiments/label_rates.py: the label rates of a preset without rendering the camera."""
 
-import importlib.util
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from data_tools.simulate import get_preset, plan_logs
 from data_tools.simulate.session import LogSimulation
-
-SCRIPT = Path(__file__).parents[2] / "experiments" / "label_rates.py"
+from scripts import experiment_script
 
 
 def _script():
-    spec = importlib.util.spec_from_file_location("label_rates", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return experiment_script("label_rates")
 
 
 def test_without_the_camera_the_robot_lives_through_the_same_log():

@@ -1,19 +1,14 @@
 """experiments/simulator_report.py: where the harmless total occlusions come from."""
 
-import importlib.util
-from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
 
-REPORT = Path(__file__).parents[2] / "experiments" / "simulator_report.py"
+from scripts import experiment_script
 
 
 def _report():
-    spec = importlib.util.spec_from_file_location("simulator_report", REPORT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return experiment_script("simulator_report")
 
 
 def _run(fails: bool):
