@@ -82,11 +82,15 @@ PRESETS: dict[str, Preset] = {
         ),
         Preset(
             "cpu",
-            "twice the demo preset: the experiments' cpu scale (Tables I and III in about 2 h)",
+            "the experiments' cpu scale: twice the demo's training split, a test split large "
+            "enough to resolve 0.05 PR-AUC (Tables I and III in under 3 h)",
             (
                 SplitSpec("train", fields=3, rows_per_field=3, frames=4800,
                           anomaly_fraction=0.0772, hazard_scale=1.15, frames_per_metre=5.2),
-                SplitSpec("test", fields=3, rows_per_field=2, frames=2400,
+                # Evaluation costs far less than training, so the test split, whose episodes
+                # make most of a paired interval's width, is 15 times the 2,400 frames (24
+                # episodes) that resolved only 0.13 (experiments/README.md, "Scales").
+                SplitSpec("test", fields=6, rows_per_field=15, frames=36_000,
                           anomaly_fraction=0.1013, hazard_scale=1.65, frames_per_metre=4.7),
             ),
         ),

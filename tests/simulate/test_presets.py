@@ -21,8 +21,10 @@ def test_every_preset_has_disjoint_train_and_test_logs():
 
 
 def test_sizes_are_ordered():
-    assert PRESETS["tiny"].frames < 500 < PRESETS["demo"].frames < PRESETS["cpu"].frames < 10_000
-    assert PRESETS["cpu"].frames < PRESETS["paper"].frames
+    def train_frames(name):
+        return next(split.frames for split in PRESETS[name].splits if split.name == "train")
+    assert PRESETS["tiny"].frames < 500 < PRESETS["demo"].frames < PRESETS["cpu"].frames
+    assert train_frames("demo") < train_frames("cpu") < train_frames("paper")
 
 
 def test_unknown_preset_is_refused():
