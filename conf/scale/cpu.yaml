@@ -21,6 +21,8 @@ bootstrap_draws: 1000  # resamples of test episodes and seeds behind each 95 % i
 inference:
   warmup: 10
   steps: 50
+  rounds: 5  # interleaved rounds of `steps` per model; the 95 % interval resamples them
+  seed: 0
 synthetic:
   max_occluded: 6
   clip_length: 8

@@ -12,6 +12,8 @@ bootstrap_draws: 1000  # resamples of test episodes and seeds behind each 95 % i
 inference:
   warmup: 20
   steps: 200
+  rounds: 5  # interleaved rounds of `steps` per model; the 95 % interval resamples them
+  seed: 0
 synthetic:
   max_occluded: 6
   clip_length: 8

@@ -11,6 +11,8 @@ bootstrap_draws: 200  # resamples of test episodes and seeds behind each 95 % in
 inference:  # Table II: batch-1 step latency
   warmup: 1
   steps: 3
+  rounds: 2  # interleaved rounds of `steps` per model; the 95 % interval resamples them
+  seed: 0  # shuffles each round's model order; seeds the bootstrap over rounds
 synthetic:  # Fig. 5 and the occlusion robustness table
   max_occluded: 6  # k = 0..max_occluded occluded final frames
   clip_length: 8  # frames per clip; the last k are occluded

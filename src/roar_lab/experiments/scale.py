@@ -12,8 +12,13 @@ from roar_lab.configs import config_files
 
 @dataclass
 class InferenceSettings:
+    """Table II's timing: `warmup` calls per model, then `rounds` interleaved rounds of `steps`
+    timed calls per model; `seed` shuffles each round's model order and seeds the bootstrap."""
+
     warmup: int = 10
     steps: int = 50
+    rounds: int = 5
+    seed: int = 0
 
 
 @dataclass
