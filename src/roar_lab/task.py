@@ -14,7 +14,7 @@ import torch
 from roar_lab.data.dataset import batch_inputs
 from roar_lab.engine import Module
 from roar_lab.eval.metrics import best_f1_threshold, score
-from roar_lab.eval.runner import run_chunk
+from roar_lab.eval.runner import EpisodeOutputs, run_chunk
 from roar_lab.models.interface import StepModel
 from roar_lab.models.loss import compute_loss
 
@@ -78,6 +78,29 @@ def make_schedule(optimizer: torch.optim.Optimizer, settings: ScheduleSettings):
     return None
 
 
+@dataclass(frozen=True)
+class EvaluatedChunk:
+    """One evaluation chunk's labels and predictions, (frames, ...)."""
+
+    episode: int
+    failure_labels: np.ndarray
+    failure_probs: np.ndarray
+    occlusion_labels: np.ndarray
+
+
+def episode_outputs(chunks: list[EvaluatedChunk]) -> list[EpisodeOutputs]:
+    """The chunks of an evaluation pass joined per episode, in episode order."""
+    by_episode: dict[int, list[EvaluatedChunk]] = {}
+    for chunk in chunks:
+        by_episode.setdefault(chunk.episode, []).append(chunk)
+    return [EpisodeOutputs(
+        failure_probs=np.concatenate([chunk.failure_probs for chunk in parts]),
+        failure_labels=np.concatenate([chunk.failure_labels for chunk in parts]),
+        occlusion_probs=None,
+        occlusion_labels=np.concatenate([chunk.occlusion_labels for chunk in parts]))
+        for _, parts in sorted(by_episode.items())]
+
+
 class AnomalyTask(Module):
     def __init__(self, model: StepModel, loss_weights: LossWeights, optimizer: OptimizerSettings,
                  schedule: ScheduleSettings | None = None, reset_state: bool = False,
@@ -90,8 +113,9 @@ class AnomalyTask(Module):
         self.reset_state = reset_state
         self.hparams = hparams or {}
         self._state = None
-        self._collected: list[tuple[np.ndarray, np.ndarray]] = []
+        self._collected: list[EvaluatedChunk] = []
         self.val_threshold: float | None = None
+        self.test_outputs: list[EpisodeOutputs] = []  # the last test pass's, one per episode
 
     def batch_size_of(self, batch: dict[str, torch.Tensor]) -> int:
         """Frames in a batch: a (B, S) window counts as B * S, less its padding."""
@@ -121,9 +145,12 @@ class AnomalyTask(Module):
         self._state = outputs.next_state
         losses = self._loss(outputs, batch)
         self.log(f"{stage}/loss", losses["loss"], on_epoch=True, batch_size=self.batch_size_of(batch))
-        self._collected.append((batch["failure"].reshape(-1, batch["failure"].shape[-1]).cpu().numpy(),
-                                outputs.failure_probs.float().reshape(-1, batch["failure"].shape[-1])
-                                .cpu().numpy()))
+        horizon = batch["failure"].shape[-1]
+        self._collected.append(EvaluatedChunk(
+            episode=int(batch["episode"].reshape(-1)[0]),
+            failure_labels=batch["failure"].float().reshape(-1, horizon).cpu().numpy(),
+            failure_probs=outputs.failure_probs.float().reshape(-1, horizon).cpu().numpy(),
+            occlusion_labels=batch["occlusion_labels"].float().reshape(-1, 2).cpu().numpy()))
 
     def _start_evaluation(self) -> None:
         self._state, self._collected = None, []
@@ -131,8 +158,10 @@ class AnomalyTask(Module):
     def _finish_evaluation(self, stage: str) -> None:
         if not self._collected:
             return
-        labels = np.concatenate([labels for labels, _ in self._collected])
-        probs = np.concatenate([probs for _, probs in self._collected])
+        labels = np.concatenate([chunk.failure_labels for chunk in self._collected])
+        probs = np.concatenate([chunk.failure_probs for chunk in self._collected])
+        if stage == "test":
+            self.test_outputs = episode_outputs(self._collected)
         for name, value in score(labels, probs).as_dict(f"{stage}/").items():
             self.log(name, value)
         if stage == "val":

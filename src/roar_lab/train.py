@@ -3,7 +3,8 @@
 Trains one model on a folder of episodes and scores it on the test split. Each run writes into its
 Hydra run folder: `.hydra/` (the resolved config), `checkpoints/` (best.ckpt by val/pr_auc,
 last.ckpt), `metrics.jsonl` / `metrics.csv`, `learning_curve.png` (validation PR-AUC and the losses
-per epoch) and `scores.json` (final validation and test scores).
+per epoch), `scores.json` (final validation and test scores) and `predictions_test.npz` (the best
+checkpoint's test predictions, per frame). `main()` returns the validation PR-AUC (`objective`).
 `-m` sweeps, e.g. `python -m roar_lab.train -m model=roar,paad seed=1,2,3,4,5`.
 """
 
@@ -21,6 +22,8 @@ from roar_lab.atomic import write_json_atomic
 from roar_lab.build import datamodule_from_config, model_from_config, task_from_config
 from roar_lab.configs import CONFIG_PATH
 from roar_lab.data.episode_data import EpisodeDataModule
+from roar_lab.eval.predictions import cache_path, from_episode_outputs, save_predictions
+from roar_lab.provenance import code_state
 from roar_lab.engine import Callback, EarlyStopping, ModelCheckpoint, Trainer, seed_everything
 from roar_lab.viz.callback import diagnostics_from_config
 from roar_lab.viz.learning_curve import LearningCurve
@@ -66,7 +69,11 @@ def train(cfg: DictConfig, run_dir: Path) -> dict[str, float]:
     if cfg.evaluate.test and data.splits["test"]:
         scores.update({key: value for key, value in trainer.test(task, data).items()
                        if key.startswith("test/")})
+        if trainer.is_global_zero and not trainer.data_is_sharded and not task.reset_state:
+            save_predictions(from_episode_outputs(task.test_outputs, [
+                info.path for info in data.splits["test"]]), cache_path(run_dir, "test", False))
     scores["checkpoint"] = str(run_dir / "checkpoints" / f"{best}.ckpt")
+    scores["code"] = code_state().as_dict()
     if trainer.is_global_zero:
         write_json_atomic(run_dir / "scores.json", scores)
     return scores
@@ -89,7 +96,13 @@ def main(cfg: DictConfig) -> float:
     if int(os.environ.get("RANK", 0)) == 0:
         print(f"run folder: {run_dir}")
         print_scores(scores)
-    return float(scores.get("test/pr_auc", scores.get("val/pr_auc", float("nan"))))
+    return objective(scores)
+
+
+def objective(scores: dict) -> float:
+    """What `main()` returns, the value a Hydra sweeper optimises: the validation PR-AUC (the
+    test split takes part in no choice)."""
+    return float(scores.get("val/pr_auc", float("nan")))
 
 
 if __name__ == "__main__":

@@ -22,9 +22,14 @@ def experiments(*args, timeout=900):
 
 @pytest.fixture(scope="module")
 def smoke_out(tmp_path_factory):
+    """`train` (every run, no table), then `all` on the same folder (every table, no training)."""
     out = tmp_path_factory.mktemp("experiments") / "smoke"
+    trained = experiments("train", "--scale", "smoke", "--out", str(out))
+    assert trained.returncode == 0, trained.stdout[-2000:] + trained.stderr[-3000:]
+    assert not list(out.glob("*.md")) and len(list(out.glob("reference*/seed0/scores.json"))) == 2
     result = experiments("all", "--scale", "smoke", "--out", str(out))
     assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-3000:]
+    assert "== train " not in result.stdout + result.stderr
     return out
 
 

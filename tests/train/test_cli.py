@@ -6,9 +6,14 @@ import shutil
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from roar_lab.engine import load_checkpoint
+from roar_lab.eval.predictions import load_predictions
+from roar_lab.experiments.predictions import compute_predictions, run_predictions
+from roar_lab.train import objective
+from roar_lab.trained import resolve_checkpoint
 
 
 def run(*args, cwd) -> subprocess.CompletedProcess:
@@ -40,6 +45,20 @@ def test_multirun_gives_one_run_folder_per_job(sweep):
     lines = result.stdout.splitlines()
     assert sum(line.startswith("pr_auc: ") for line in lines) == 2
     assert sum(line.startswith("f1: ") for line in lines) == 2
+
+
+def test_training_writes_the_test_predictions_the_experiments_would_compute(sweep):
+    run_dir = sweep[0] / "1_roar_none_seed0"
+    written = load_predictions(run_dir / "predictions_test.npz")
+    computed = compute_predictions(resolve_checkpoint(run_dir), "test", reset_state=False)
+    for name in ("failure_probs", "failure_labels", "occlusion_labels", "episode", "frame"):
+        np.testing.assert_allclose(getattr(written, name), getattr(computed, name), atol=1e-6)
+    assert written.episode_paths == computed.episode_paths
+    assert run_predictions(run_dir, "test").failure_probs.tobytes() == written.failure_probs.tobytes()
+
+
+def test_the_sweep_objective_is_the_validation_pr_auc():
+    assert objective({"val/pr_auc": 0.25, "test/pr_auc": 0.75}) == 0.25
 
 
 def test_evaluate_reproduces_the_training_test_scores(sweep, tiny_episodes):

@@ -18,12 +18,14 @@ from pathlib import Path
 from roar_lab.experiments.runs import RunsFailed
 from roar_lab.experiments.scale import load_scale, scale_names
 from roar_lab.experiments.workspace import StageFailed, Workspace
+from roar_lab.logs import add_logging_flags, configure_from_args
 
 RECIPES = ("table1", "table2", "table3", "fig4", "fig5", "occlusion")
 # They read what the recipes made: `curves` the runs' learning curves, `summary` the paper's
 # claims on the tables present; `all` runs every recipe, then them.
 EXTRA = ("curves", "summary")
-from roar_lab.logs import add_logging_flags, configure_from_args
+# `train` trains every run the recipes need (and fits the reference learners), no table.
+MODULES = {"train": "training"}
 
 log = logging.getLogger(__name__)
 
@@ -31,7 +33,8 @@ log = logging.getLogger(__name__)
 def make_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="python -m roar_lab.experiments", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("name", choices=[*RECIPES, *EXTRA, "all"], help="recipe to run")
+    parser.add_argument("name", choices=[*RECIPES, *EXTRA, *MODULES, "all"],
+                        help="recipe to run")
     parser.add_argument("--scale", default="cpu", choices=scale_names(),
                         help="conf/scale/SCALE.yaml (default: cpu)")
     parser.add_argument("--out", type=Path, default=None,
@@ -58,7 +61,7 @@ def main(argv: list[str] | None = None) -> int:
     names = (*RECIPES, *EXTRA) if args.name == "all" else (args.name,)
     try:
         for name in names:
-            recipe = importlib.import_module(f"roar_lab.experiments.{name}")
+            recipe = importlib.import_module(f"roar_lab.experiments.{MODULES.get(name, name)}")
             log.info(f"== recipe {name}")
             for path in recipe.run(workspace):
                 print(f"wrote {path}")

@@ -21,7 +21,8 @@ from roar_lab.data.preprocess import PreprocessConfig, decode_rgb, draw_path
 from roar_lab.eval.metrics import flagged_runs
 from roar_lab.experiments.aggregate import best_record
 from roar_lab.experiments.names import PAPER_THRESHOLD
-from roar_lab.experiments.predictions import SplitPredictions, run_predictions
+from roar_lab.eval.predictions import SplitPredictions
+from roar_lab.experiments.predictions import run_predictions
 from roar_lab.experiments.report import Table, save_figure, write_tables
 from roar_lab.experiments.runs import ensure_runs, run_config, run_keys
 from roar_lab.experiments.workspace import Workspace, run_stage

@@ -24,7 +24,7 @@ from roar_lab.data.episode import list_episodes
 from roar_lab.data.windows import read_episode_info, split_validation
 from roar_lab.eval.metrics import average_precision, best_f1_threshold, f1_score
 from roar_lab.eval.reference import EpisodeFeatures, ReferenceLearner, episode_features
-from roar_lab.experiments.predictions import SplitPredictions, cache_path, save_predictions
+from roar_lab.eval.predictions import SplitPredictions, cache_path, save_predictions
 from roar_lab.experiments.runs import RunKey, RunRecord, run_config
 from roar_lab.experiments.workspace import Workspace
 
