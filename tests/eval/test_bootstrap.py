@@ -1,12 +1,15 @@
 """Bootstrap intervals over episodes and seeds, and paired comparisons."""
 
+from functools import partial
+
 import numpy as np
 import pytest
 
-from roar_lab.eval.bootstrap import (RunScores, Spread, bootstrap, bootstrap_rates,
-                                     bootstrap_seeds, compare, draw_resamples, every_seed,
-                                     format_interval, interval)
-from roar_lab.eval.metrics import average_precision
+from roar_lab.eval import bootstrap as bootstrap_module
+from roar_lab.eval.bootstrap import (AveragePrecision, F1AtThreshold, RunScores, Spread,
+                                     bootstrap, bootstrap_rates, bootstrap_seeds, compare,
+                                     draw_resamples, every_seed, format_interval, interval)
+from roar_lab.eval.metrics import average_precision, f1_score
 
 EPISODES, FRAMES = 30, 40
 
@@ -111,3 +114,90 @@ def test_more_episodes_cannot_narrow_the_seeds_part():
     assert spread.half_width(seeds=12) < spread.half_width()
     assert np.isfinite(spread.episodes_needed(0.03, seeds=12))
     assert np.isnan(Spread.from_draws(np.ones(5), np.ones(5), 24, 1).seed_variance)
+
+
+AWKWARD_EPISODES = 14
+NO_POSITIVES = [0, 1, 2]  # episodes without a positive pair; episode 3 has no frame at all
+
+
+def awkward_runs(rng, seeds: int, steps: tuple = (3,)) -> list[RunScores]:
+    """Runs of episodes of unequal length (one empty), some without positives, frames stored out
+    of episode order, uint8 labels and float32 scores with many ties."""
+    lengths = rng.integers(1, 12, AWKWARD_EPISODES)
+    lengths[3] = 0
+    episode = rng.permutation(np.repeat(np.arange(AWKWARD_EPISODES), lengths))
+    labels = (rng.random((episode.size, *steps)) < 0.25).astype(np.uint8)
+    labels[np.isin(episode, NO_POSITIVES)] = 0
+    return [RunScores(labels, (rng.integers(0, 7, labels.shape) / 6).astype(np.float32), episode)
+            for _ in range(seeds)]
+
+
+def awkward_resamples(seeds: int, draws: int = 200):
+    """Draws of the awkward episodes; the first holds only episodes without a positive."""
+    resamples = draw_resamples(AWKWARD_EPISODES, seeds, draws, seed=3)
+    resamples.episodes[0] = np.resize(NO_POSITIVES + [3], AWKWARD_EPISODES)
+    return resamples
+
+
+def assert_same_draws(fast: np.ndarray, generic: np.ndarray) -> None:
+    np.testing.assert_array_equal(np.isnan(fast), np.isnan(generic))
+    np.testing.assert_allclose(fast, generic, rtol=0, atol=1e-12)
+
+
+def test_the_statistics_score_as_the_metrics_do():
+    runs = awkward_runs(np.random.default_rng(6), 1)
+    labels, scores = runs[0].labels, runs[0].scores
+    assert AveragePrecision()(labels, scores) == average_precision(labels, scores)
+    assert F1AtThreshold(0.5)(labels, scores) == f1_score(labels, scores, threshold=0.5)
+    assert F1AtThreshold(0.5) == F1AtThreshold(0.5) and hash(AveragePrecision())
+
+
+@pytest.mark.parametrize("seeds, steps", [(1, (3,)), (3, (3,)), (4, ())])
+def test_average_precision_from_weights_is_that_of_the_concatenated_frames(seeds, steps):
+    runs = awkward_runs(np.random.default_rng(seeds), seeds, steps)
+    resamples = awkward_resamples(seeds)
+    for draws in (resamples, every_seed(resamples)):
+        generic = bootstrap(runs, [average_precision] * seeds, draws)
+        assert_same_draws(bootstrap(runs, [AveragePrecision()] * seeds, draws), generic)
+    assert np.isnan(generic[0]) and np.isfinite(generic[1:]).all()
+
+
+@pytest.mark.parametrize("seeds", [1, 3])
+def test_f1_from_weights_is_that_of_the_concatenated_frames(seeds):
+    runs = awkward_runs(np.random.default_rng(10 + seeds), seeds)
+    resamples = awkward_resamples(seeds)
+    thresholds = [0.5, 1 / 3, 0.9][:seeds]  # 1 / 3 ties with scores 2 / 6
+    generic = bootstrap(runs, [partial(f1_score, threshold=t) for t in thresholds], resamples)
+    fast = bootstrap(runs, [F1AtThreshold(t) for t in thresholds], resamples)
+    assert_same_draws(fast, generic)
+    assert fast[0] == 0.0
+
+
+def test_weights_in_small_blocks_give_the_same_draws(monkeypatch):
+    runs = awkward_runs(np.random.default_rng(7), 3)
+    resamples = awkward_resamples(3)
+    whole = bootstrap(runs, [AveragePrecision()] * 3, resamples)
+    monkeypatch.setattr(bootstrap_module, "BLOCK_ELEMENTS", 20)
+    assert_same_draws(bootstrap(runs, [AveragePrecision()] * 3, resamples), whole)
+
+
+@pytest.mark.filterwarnings("ignore:invalid value encountered in subtract")
+def test_infinite_or_nan_scores_are_scored_on_the_concatenated_frames():
+    run = awkward_runs(np.random.default_rng(8), 1)[0]
+    scores = run.scores.copy()
+    scores.reshape(-1)[:8] = [np.inf, np.inf, np.inf, -np.inf, -np.inf, np.nan, np.nan, np.nan]
+    runs = [RunScores(run.labels, scores, run.episode)]
+    resamples = awkward_resamples(1)
+    np.testing.assert_array_equal(bootstrap(runs, [AveragePrecision()], resamples),
+                                  bootstrap(runs, [average_precision], resamples))
+
+
+def test_mixed_statistics_and_seed_draws_take_the_statistic_objects():
+    runs = awkward_runs(np.random.default_rng(9), 2)
+    resamples = awkward_resamples(2)
+    generic = bootstrap(runs, [average_precision, lambda labels, scores: 0.5], resamples)
+    mixed = bootstrap(runs, [AveragePrecision(), lambda labels, scores: 0.5], resamples)
+    assert_same_draws(mixed, generic)
+    np.testing.assert_array_equal(bootstrap_seeds(runs, [F1AtThreshold(0.5)] * 2, resamples),
+                                  bootstrap_seeds(runs, [partial(f1_score, threshold=0.5)] * 2,
+                                                  resamples))

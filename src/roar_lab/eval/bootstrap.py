@@ -10,6 +10,13 @@ whether one model beats the other beyond what another test day or other seeds co
 The same draws with the seeds or the episodes held fixed split that spread into its two sources,
 so that it can be projected to other numbers of test episodes and seeds (``Spread``): how large a
 test split and how many seeds a difference of a given size needs.
+
+PR-AUC (``AveragePrecision``) and F1 at a fixed threshold (``F1AtThreshold``) are scored from
+each draw's episode multiplicities rather than from its concatenated frames: F1 from per-episode
+counts; PR-AUC from the run's pairs ranked once, each episode's count of pairs at or above every
+group of tied scores that holds a positive times the multiplicities giving the precision there.
+Both equal the score of the concatenated frames up to rounding; any other statistic is scored on
+each draw's concatenated frames.
 """
 
 from __future__ import annotations
@@ -20,8 +27,30 @@ from typing import Callable
 
 import numpy as np
 
+from .metrics import average_precision, f1_score, flat_pairs
+
 CONFIDENCE = 0.95
 Statistic = Callable[[np.ndarray, np.ndarray], float]  # (labels, scores) of the drawn frames
+BLOCK_ELEMENTS = 2 ** 19  # float64 elements of a count table or a block of draws (4 MiB)
+
+
+@dataclass(frozen=True)
+class AveragePrecision:
+    """PR-AUC (``metrics.average_precision``), which ``bootstrap`` scores from episode weights."""
+
+    def __call__(self, labels, scores) -> float:
+        return average_precision(labels, scores)
+
+
+@dataclass(frozen=True)
+class F1AtThreshold:
+    """F1 at ``threshold`` (``metrics.f1_score``), which ``bootstrap`` scores from episode
+    weights."""
+
+    threshold: float
+
+    def __call__(self, labels, scores) -> float:
+        return f1_score(labels, scores, self.threshold)
 
 
 @dataclass(frozen=True)
@@ -128,16 +157,136 @@ def bootstrap(runs: list[RunScores], statistics: list[Statistic], resamples: Res
     if len(runs) != resamples.seeds.shape[1] or len(statistics) != len(runs):
         raise ValueError(f"{len(runs)} runs and {len(statistics)} statistics for resamples of "
                          f"{resamples.seeds.shape[1]} seeds")
-    episodes = resamples.episodes.shape[1]
-    per_run = [run.by_episode(episodes) for run in runs]
-    values = np.empty((resamples.draws, len(runs)))
-    for draw, drawn_episodes in enumerate(resamples.episodes):
-        for position in np.unique(resamples.seeds[draw]):
-            parts = per_run[position]
-            labels = np.concatenate([parts[i][0] for i in drawn_episodes])
-            scores = np.concatenate([parts[i][1] for i in drawn_episodes])
-            values[draw, position] = statistics[position](labels, scores)
+    weights = _multiplicities(resamples)
+    values = np.column_stack([_run_draws(run, statistic, resamples, weights, position)
+                              for position, (run, statistic) in enumerate(zip(runs, statistics))])
     return _mean_over_seeds(np.take_along_axis(values, resamples.seeds, axis=1))
+
+
+def _multiplicities(resamples: Resamples) -> np.ndarray:
+    """(draws, episodes) how many times each draw holds each episode."""
+    draws, episodes = resamples.episodes.shape
+    cells = resamples.episodes + episodes * np.arange(draws)[:, None]
+    counts = np.bincount(cells.reshape(-1), minlength=draws * episodes)
+    return counts.reshape(draws, episodes).astype(float)
+
+
+def _run_draws(run: RunScores, statistic: Statistic, resamples: Resamples, weights: np.ndarray,
+               position: int) -> np.ndarray:
+    """(draws,) the run's statistic on each draw's episodes: from the episodes' ``weights`` where
+    the statistic allows, else on the concatenated frames of the draws that hold ``position``."""
+    if isinstance(statistic, F1AtThreshold):
+        return _weighted_f1(run, statistic.threshold, weights)
+    if isinstance(statistic, AveragePrecision) and _finite_scores(run):
+        return _weighted_average_precision(run, weights)
+    return _concatenated_draws(run, statistic, resamples, position)
+
+
+def _finite_scores(run: RunScores) -> bool:
+    """Whether every score is finite: ``average_precision`` does not group tied infinite or NaN
+    scores (their difference is NaN), so only finite ones are scored from weights."""
+    return bool(np.isfinite(flat_pairs(run.labels, run.scores)[1]).all())
+
+
+def _concatenated_draws(run: RunScores, statistic: Statistic, resamples: Resamples,
+                        position: int) -> np.ndarray:
+    """(draws,) the statistic on each draw's concatenated frames; NaN where the draw leaves the
+    run's seed ``position`` out."""
+    parts = run.by_episode(resamples.episodes.shape[1])
+    values = np.full(resamples.draws, np.nan)
+    for draw in np.flatnonzero((resamples.seeds == position).any(axis=1)):
+        drawn = resamples.episodes[draw]
+        values[draw] = statistic(np.concatenate([parts[i][0] for i in drawn]),
+                                 np.concatenate([parts[i][1] for i in drawn]))
+    return values
+
+
+def _pairs(run: RunScores, episodes: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The run's flattened (label, score) pairs and each pair's episode, without the pairs of
+    episodes outside 0 .. episodes - 1 (no draw holds them)."""
+    labels, scores = flat_pairs(run.labels, run.scores)
+    episode = np.repeat(run.episode, labels.size // max(len(run.episode), 1))
+    kept = (episode >= 0) & (episode < episodes)
+    return labels[kept], scores[kept], episode[kept]
+
+
+def _weighted_f1(run: RunScores, threshold: float, weights: np.ndarray) -> np.ndarray:
+    """(draws,) ``f1_score`` at ``threshold`` of each draw, ``weights`` (draws, episodes) times
+    each episode."""
+    labels, scores, episode = _pairs(run, weights.shape[1])
+    predicted = scores >= threshold
+    per_episode = np.stack([np.bincount(episode, flags, weights.shape[1])
+                            for flags in (predicted & labels, predicted, labels)], axis=1)
+    true_positives, predicted_positives, positives = (weights @ per_episode).T
+    denominator = predicted_positives + positives
+    return np.divide(2 * true_positives, denominator, out=np.zeros(len(weights)),
+                     where=denominator > 0)
+
+
+def _weighted_average_precision(run: RunScores, weights: np.ndarray) -> np.ndarray:
+    """(draws,) ``average_precision`` of each draw, ``weights`` (draws, episodes) times each
+    episode: over the groups of tied scores that hold a positive, the sum of the new positives
+    times the precision, over all positives (NaN without a positive)."""
+    draws = len(weights)
+    sums, positives = np.zeros(draws), np.zeros(draws)
+    for pair_table, positive_episode, group_starts in _group_chunks(run, weights.shape[1]):
+        step = max(1, BLOCK_ELEMENTS // positive_episode.size)
+        for start in range(0, draws, step):
+            rows = slice(start, start + step)
+            sums[rows], positives[rows] = _add_precisions(
+                weights[rows], pair_table, positive_episode, group_starts, sums[rows],
+                positives[rows])
+    return np.divide(sums, positives, out=np.full(draws, np.nan), where=positives > 0)
+
+
+def _add_precisions(weights: np.ndarray, pair_table: np.ndarray, positive_episode: np.ndarray,
+                    group_starts: np.ndarray, sums: np.ndarray, positives: np.ndarray
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """Each draw's ``sums`` plus its new positives times precision at a chunk of groups, and its
+    positives up to the chunk's last group (``positives``: up to the group before the chunk)."""
+    new = np.add.reduceat(weights[:, positive_episode], group_starts, axis=1)
+    true_positives = np.cumsum(new, axis=1)
+    true_positives += positives[:, None]
+    predicted = weights @ pair_table
+    # a draw with no pair at or above a group has no new positive there: the term stays 0
+    precision = np.divide(true_positives, np.maximum(predicted, 1, out=predicted), out=predicted)
+    return sums + np.einsum("dg,dg->d", new, precision), true_positives[:, -1]
+
+
+def _group_chunks(run: RunScores, episodes: int):
+    """Per chunk of the run's groups of tied scores that hold a positive (highest first): each
+    episode's pairs scored at or above each group (episodes, groups), the episodes of the chunk's
+    positive pairs and where each group's positive pairs start among them."""
+    labels, scores, episode = _ranked_pairs(run, episodes)
+    positive = np.flatnonzero(labels)
+    tied_ends = np.r_[np.flatnonzero(np.diff(scores)), scores.size - 1]
+    held, positive_group = np.unique(np.searchsorted(tied_ends, positive), return_inverse=True)
+    group = np.searchsorted(tied_ends[held], np.arange(scores.size))  # first group counting it
+    width = max(1, BLOCK_ELEMENTS // episodes)
+    pairs_before = np.zeros(episodes)
+    for first in range(0, held.size, width):
+        last = min(first + width, held.size)
+        start, stop = np.searchsorted(group, [first, last])
+        pair_table = _running_counts(episode[start:stop], group[start:stop] - first, episodes,
+                                     last - first, pairs_before)
+        pairs_before = pair_table[:, -1]
+        low, high = np.searchsorted(positive_group, [first, last])
+        starts = np.flatnonzero(np.diff(positive_group[low:high], prepend=first - 1))
+        yield pair_table, episode[positive[low:high]], starts
+
+
+def _ranked_pairs(run: RunScores, episodes: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``_pairs``, highest score first."""
+    labels, scores, episode = _pairs(run, episodes)
+    order = np.argsort(-scores, kind="stable")
+    return labels[order], scores[order], episode[order]
+
+
+def _running_counts(episode: np.ndarray, group: np.ndarray, episodes: int, groups: int,
+                    before: np.ndarray) -> np.ndarray:
+    """(episodes, groups) ``before`` plus each episode's pairs in the groups up to each."""
+    table = np.bincount(episode * groups + group, minlength=episodes * groups)
+    return table.reshape(episodes, groups).cumsum(axis=1, dtype=float) + before[:, None]
 
 
 def bootstrap_seeds(runs: list[RunScores], statistics: list[Statistic], resamples: Resamples
@@ -156,7 +305,7 @@ def bootstrap_rates(flags: list[np.ndarray], episodes: list[np.ndarray], resampl
     if len(flags) != resamples.seeds.shape[1] or len(episodes) != len(flags):
         raise ValueError(f"{len(flags)} runs for resamples of {resamples.seeds.shape[1]} seeds")
     count = resamples.episodes.shape[1]
-    weights = np.stack([np.bincount(draw, minlength=count) for draw in resamples.episodes])
+    weights = _multiplicities(resamples)
     hits = np.stack([np.bincount(e, weights=np.asarray(f, dtype=float), minlength=count)
                      for f, e in zip(flags, episodes)])
     totals = np.stack([np.bincount(e, minlength=count) for e in episodes]).astype(float)

@@ -12,7 +12,8 @@ from dataclasses import dataclass
 import numpy as np
 
 
-def _flat(labels, scores) -> tuple[np.ndarray, np.ndarray]:
+def flat_pairs(labels, scores) -> tuple[np.ndarray, np.ndarray]:
+    """The (frame, step) pairs' labels (bool) and scores (float64), flattened frame by frame."""
     labels = np.asarray(labels).reshape(-1).astype(bool)
     scores = np.asarray(scores, dtype=np.float64).reshape(-1)
     if labels.shape != scores.shape:
@@ -22,7 +23,7 @@ def _flat(labels, scores) -> tuple[np.ndarray, np.ndarray]:
 
 def precision_recall_curve(labels, scores) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(precision, recall, threshold) at each distinct score, highest threshold first."""
-    labels, scores = _flat(labels, scores)
+    labels, scores = flat_pairs(labels, scores)
     order = np.argsort(-scores, kind="mergesort")
     sorted_scores, sorted_labels = scores[order], labels[order]
     last_of_value = np.r_[np.flatnonzero(np.diff(sorted_scores)), sorted_scores.size - 1]
@@ -34,7 +35,7 @@ def precision_recall_curve(labels, scores) -> tuple[np.ndarray, np.ndarray, np.n
 
 
 def average_precision(labels, scores) -> float:
-    labels_flat, _ = _flat(labels, scores)
+    labels_flat, _ = flat_pairs(labels, scores)
     if not labels_flat.any():
         return float("nan")
     precision, recall, _ = precision_recall_curve(labels, scores)
@@ -42,7 +43,7 @@ def average_precision(labels, scores) -> float:
 
 
 def f1_score(labels, scores, threshold: float = 0.5) -> float:
-    labels, scores = _flat(labels, scores)
+    labels, scores = flat_pairs(labels, scores)
     predicted = scores >= threshold
     true_positives = np.sum(predicted & labels)
     denominator = predicted.sum() + labels.sum()
@@ -71,7 +72,7 @@ class Scores:
 
 
 def score(labels, scores, threshold: float = 0.5) -> Scores:
-    labels_flat, _ = _flat(labels, scores)
+    labels_flat, _ = flat_pairs(labels, scores)
     return Scores(pr_auc=average_precision(labels, scores), f1=f1_score(labels, scores, threshold),
                   positives=int(labels_flat.sum()), pairs=labels_flat.size)
 

@@ -16,16 +16,15 @@ from which the summary projects what other sizes would resolve
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import partial
 from pathlib import Path
 
 import matplotlib.pyplot as plt
 import numpy as np
 
-from roar_lab.eval.bootstrap import (Resamples, RunScores, Statistic, bootstrap, bootstrap_seeds,
-                                     draw_resamples, every_seed, format_interval, interval)
-from roar_lab.eval.metrics import (average_precision, f1_score, longest_false_alarm,
-                                   precision_recall_curve)
+from roar_lab.eval.bootstrap import (AveragePrecision, F1AtThreshold, Resamples, RunScores,
+                                     Statistic, bootstrap, bootstrap_seeds, draw_resamples,
+                                     every_seed, format_interval, interval)
+from roar_lab.eval.metrics import longest_false_alarm, precision_recall_curve
 from roar_lab.experiments.aggregate import best_record, summarise
 from roar_lab.experiments.predictions import run_predictions
 from roar_lab.experiments.report import Table, save_figure
@@ -67,12 +66,11 @@ def test_scores(run: Path) -> RunScores:
 def _statistics(score: str, records: list[RunRecord]) -> list[Statistic]:
     """Each run's statistic that recomputes ``score`` on drawn episodes."""
     if score == "test/pr_auc":
-        return [average_precision] * len(records)
+        return [AveragePrecision()] * len(records)
     if score == "test/f1_at_val_threshold":
-        return [partial(f1_score, threshold=float(record.scores["val/best_threshold"]))
-                for record in records]
+        return [F1AtThreshold(float(record.scores["val/best_threshold"])) for record in records]
     if score == "test/f1":
-        return [partial(f1_score, threshold=0.5)] * len(records)
+        return [F1AtThreshold(0.5)] * len(records)
     raise ValueError(f"no bootstrap statistic for {score!r}")
 
 
