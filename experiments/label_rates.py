@@ -6,8 +6,10 @@ Simulates every log of the chosen splits without rendering the camera (nothing e
 the camera steers nothing, and its random numbers are a stream of their own), so the paper
 preset's test split takes seconds per seed. Per seed and split: autonomous frames, failures,
 anomalous fraction (a sample is anomalous when any of its T labels is 1, as in
-`simulator_report.py`) and the failure mechanisms; then, per split, the mean and spread over the
-seeds and how many seeds land within TOLERANCE of the preset's target.
+`simulator_report.py`), the failure mechanisms and, of them, the failures without a known
+precursor (sudden slides, `slip`, and runs into the row with no cause identified,
+`unexplained`, counted apart); then, per split, the mean and spread over the seeds and how many
+seeds land within TOLERANCE of the preset's target.
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ from data_tools.simulate import get_preset, plan_logs
 from data_tools.simulate.generate import map_jobs
 from data_tools.simulate.labels import anomalous_count
 from data_tools.simulate.presets import HORIZON
-from data_tools.simulate.session import LogSimulation, LogSpec
+from data_tools.simulate.session import NO_PRECURSOR, LogSimulation, LogSpec
 from roar_lab.argtypes import positive_int
 
 TOLERANCE = 0.015  # label rates within 1.5 points of the target
@@ -62,6 +64,11 @@ def seed_list(text: str) -> list[int]:
     return [int(part) for part in text.split(",")]
 
 
+def no_precursor(mechanisms: Counter) -> str:
+    """'slip N (in a sudden ...), unexplained M (...)': the failures without a known precursor."""
+    return ", ".join(f"{name} {mechanisms[name]} ({what})" for name, what in NO_PRECURSOR.items())
+
+
 def summary(split: str, rates: list[float], target: float) -> str:
     within = sum(abs(rate - target) <= TOLERANCE + 1e-12 for rate in rates)
     spread = statistics.stdev(rates) if len(rates) > 1 else 0.0
@@ -92,7 +99,8 @@ def main(argv=None) -> None:
                                    for name, count in result["mechanisms"].most_common())
             print(f"seed {seed:3d} {split:5s} frames {result['frames']:6d} failures "
                   f"{result['failures']:4d} anomalous {100 * result['anomalous']:5.2f} %  "
-                  f"{mechanisms}", flush=True)
+                  f"{mechanisms}; without a known precursor: "
+                  f"{no_precursor(result['mechanisms'])}", flush=True)
     for split in splits:
         print(summary(split, rates[split], targets[split]))
 

@@ -12,7 +12,9 @@
    heuristics on the test split. Above 0.5 a single-frame rule would already solve the world.
 5. Occlusion and failures: the share of failures with a total occlusion (both labels) in their
    last 10 frames, and the share of total-occlusion frames that are harmless (no failure in the
-   horizon); the failure mechanisms and the causes of the true occlusions.
+   horizon); the failure mechanisms, those without a known precursor (sudden slides, `slip`,
+   and runs into the row with no cause identified, `unexplained`) and the causes of the true
+   occlusions.
 6. Reference learner (`roar_lab.eval.reference`): gradient-boosted trees per horizon step on
    hand-made sensor features, memoryless and with history; test PR-AUC, and the false-alarm rate
    on harmless total-occlusion frames at the threshold that gives recall 0.6, the interval of
@@ -34,6 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from data_tools.simulate import generate, get_preset
+from data_tools.simulate.session import NO_PRECURSOR
 
 CENTRE_CONE_DEG = 10.0  # the heuristics look at beams within +-10 degrees of straight ahead
 CALM_FRAMES = 40  # a frame is calm when its run does not fail within this many frames
@@ -174,11 +177,20 @@ def occlusion_and_failures(splits: dict[str, list], window: int = 10) -> None:
             share = ", ".join(f"{k} {v} ({v / max(len(failed), 1):.0%})"
                               for k, v in mechanisms.most_common())
             print(f"  failure mechanisms: {share}")
+            print(f"  {no_precursor_line(mechanisms, len(failed))}")
         if truth and "camera_occlusion_cause" in truth[0]:
             for sensor in ("camera", "lidar"):
                 causes = _counts(str(c) for t in truth for c in t[f"{sensor}_occlusion_cause"] if c)
                 print(f"  true {sensor} occlusion frames by cause: "
                       + ", ".join(f"{k} {v}" for k, v in causes.most_common()))
+
+
+def no_precursor_line(mechanisms, failures: int) -> str:
+    """The failures without a known precursor, each mechanism named with what it counts."""
+    parts = [f"{name} {mechanisms.get(name, 0)} ({what})" for name, what in NO_PRECURSOR.items()]
+    total = sum(mechanisms.get(name, 0) for name in NO_PRECURSOR)
+    return (f"failures without a known precursor: {total}/{failures} = "
+            f"{total / max(failures, 1):.1%}: " + ", ".join(parts))
 
 
 def _counts(values):

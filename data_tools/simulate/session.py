@@ -42,6 +42,10 @@ LODGED_AFTER_STEPS = 6  # a failure this soon after a lodged pull is put down to
 DRIFT_PRECURSOR_STEPS, DRIFT_PRECURSOR_M = 5, 0.08  # off-centre this long before: a drift
 SLIP_RATE_PER_STEP = 0.0001  # sudden sideways slides, per autonomous step (any hazard_scale)
 SLIP_SPEED_M_S = (0.5, 0.8)
+# A run into the row that nothing else explains is put down to a sudden slide while the robot
+# slides sideways faster than this (a slide decays below it 3.5-4 s after it began; the random
+# lateral slip alone stays near 0.005 m/s, sd).
+SLIDING_M_S = 0.05
 # Things that count as "an obstacle ahead" in the ground truth (pebbles do not).
 OBSTACLE_KINDS = [i for i, k in enumerate(HAZARDS) if k.name != "pebble"]
 # Logs start on a summer afternoon; field (day) d of a split is day d after its split's first day.
@@ -80,9 +84,11 @@ TRUTH_COLUMNS = ("camera_occluded", "lidar_occluded", "obstacle_distance_m", "fa
                  "heading_rad", "distance_ratio", "failure_mechanism", "camera_occlusion_cause",
                  "lidar_occlusion_cause")  # docs/raw_logs.md
 # What set a run on its way to failure (docs/simulator.md); a "slip" shows nothing beforehand
-# in the sensors.
+# in the sensors, and "unexplained" is a run into the row that none of the others accounts for.
 MECHANISMS = ("lodged_row", "blocked_lane", "unseen_obstacle", "weeds", "mud", "passing",
-              "drift", "slip")
+              "drift", "slip", "unexplained")
+# The mechanisms without a known precursor, and the failures each counts.
+NO_PRECURSOR = {"slip": "in a sudden sideways slide", "unexplained": "into the row, no cause known"}
 
 
 @dataclass(frozen=True)
@@ -258,11 +264,14 @@ class LogSimulation:
             return "lodged_row"
         if mode == "passing":
             return "passing"
-        # Into the row without a cause of ours: a slow drift if the robot was already well off
-        # the centre a few steps before (visible), else a slide nothing showed.
+        # Into the row with none of the causes above: a slow drift if the robot was already well
+        # off the centre a few steps before (visible), a slide still under way (one a take-over
+        # did not stop: the robot is put down still sliding), else nothing the simulator names.
         drifting = len(self.lateral_trail) == self.lateral_trail.maxlen \
             and abs(self.lateral_trail[0]) > DRIFT_PRECURSOR_M
-        return "drift" if drifting else "slip"
+        if drifting:
+            return "drift"
+        return "slip" if abs(self.robot.state.lateral_slip) > SLIDING_M_S else "unexplained"
 
     def _sense(self, index: int, occlusion: Occlusion, light) -> tuple[bytes | None, np.ndarray,
                                                                       bool]:

@@ -48,3 +48,11 @@ def test_seed_lists_and_unknown_splits(capsys):
     with pytest.raises(SystemExit):
         script.main(["--preset", "tiny", "--seeds", "0", "--splits", "val"])
     assert "preset tiny has no split val; it has train, test" in capsys.readouterr().err
+
+
+def test_failures_without_a_precursor_are_counted_by_what_they_are():
+    from collections import Counter
+
+    line = _script().no_precursor(Counter({"slip": 2, "weeds": 5}))
+    assert line == ("slip 2 (in a sudden sideways slide), "
+                    "unexplained 0 (into the row, no cause known)")

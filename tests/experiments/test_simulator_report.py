@@ -30,3 +30,11 @@ def test_each_frame_is_named_by_what_covers_it_and_how_far_the_failure_is():
         "hanging_leaf, calm", "canopy_contact, calm", f"weeds, {within}", f"mud, {within}",
         f"clear, {within}", f"blocked, {within}"]
     assert all(name.endswith(", calm") for name in occlusion_context(_run(fails=False), 3))
+
+
+def test_failures_without_a_precursor_say_what_they_count():
+    from collections import Counter
+
+    line = _report().no_precursor_line(Counter({"slip": 1, "unexplained": 2, "weeds": 7}), 10)
+    assert line == ("failures without a known precursor: 3/10 = 30.0%: slip 1 (in a sudden "
+                    "sideways slide), unexplained 2 (into the row, no cause known)")

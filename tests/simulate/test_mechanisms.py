@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from data_tools.simulate import session
 from data_tools.simulate import world as world_module
 from data_tools.simulate.occlusion import OcclusionEvents, Situation
 from data_tools.simulate.robot import BODY_HALF_WIDTH_M
@@ -25,7 +26,8 @@ def hazards(*items):
 
 
 def simulation(items=(), lodging=None, seed=0, length_m=30.0):
-    """A row with no random hazards, lodging or slips (hazard_scale 0), then the given ones."""
+    """A row with no random hazards or lodging (hazard_scale 0; sudden slides keep their rate
+    of 1 in 10,000 steps), then the given ones."""
     sim = LogSimulation(LogSpec("train", 0, 0, seed, 0.0, length_m, 10**6))
     world, rng = sim.world, np.random.default_rng(seed)
     if lodging is not None:
@@ -131,6 +133,44 @@ def test_a_blocked_lane_is_crept_into_with_a_short_straight_plan():
     assert run[-1].failure == "collision" and run[-1].mechanism == "blocked_lane"
     reach = [float(s.plan[-1, 0]) for s in run]
     assert reach[0] > 3.0 and all(r < 2.0 for r in reach[-5:])
+
+
+def failures_with_one_slide(sim, monkeypatch, slide_after: int, failures: int):
+    """The first ``failures`` failure frames, and the autonomous step they come at, of a log
+    whose only sudden slide comes after its ``slide_after``-th autonomous step."""
+    found, autonomous = [], 0
+    for step in sim.steps(render_manual=False):
+        autonomous += step.autonomous
+        monkeypatch.setattr(session, "SLIP_RATE_PER_STEP", 1.0 if autonomous == slide_after
+                            else 0.0)
+        if step.failure:
+            found.append((autonomous, step))
+            if len(found) == failures:
+                return found
+    raise AssertionError(f"the log ended after {len(found)} failures")
+
+
+def test_a_sudden_slide_into_the_row_is_a_slip_also_after_a_take_over(monkeypatch):
+    monkeypatch.setattr(session, "SLIP_RATE_PER_STEP", 0.0)
+    (first_at, first), (_, second) = failures_with_one_slide(simulation(), monkeypatch,
+                                                             slide_after=10, failures=2)
+    assert first_at <= 13 and first.failure == "hit_stalks" and first.mechanism == "slip"
+    # The robot is put down still sliding and slides into the row again: the same slide.
+    assert second.failure == "hit_stalks" and second.mechanism == "slip"
+
+
+def test_a_run_into_the_row_that_nothing_explains_is_unexplained(monkeypatch):
+    """A sudden turn, which no mechanism of the simulator makes: no slide, no lodged row, no
+    manoeuvre, and the robot centred until then."""
+    monkeypatch.setattr(session, "SLIP_RATE_PER_STEP", 0.0)
+    sim = simulation()
+    for index, step in enumerate(sim.steps(render_manual=False)):
+        assert abs(lateral_m(step)) < 0.05 or index > 10
+        if index == 10:
+            sim.robot.state.yaw = 0.5
+        if step.failure:
+            break
+    assert index <= 13 and step.failure == "hit_stalks" and step.mechanism == "unexplained"
 
 
 @pytest.mark.parametrize("gap_m, expect_contact", [(-0.1, True), (0.2, False)])
