@@ -17,9 +17,10 @@
    occlusions.
 6. Reference learner (`roar_lab.eval.reference`): gradient-boosted trees per horizon step on
    hand-made sensor features, memoryless and with history; test PR-AUC, and the false-alarm rate
-   on harmless total-occlusion frames at the threshold that gives recall 0.6, the interval of
-   the ratio of those rates over resampled test episodes, and those false alarms by what covers
-   the sensors (the truth's causes) and whether the run fails within 40 frames.
+   on harmless test total-occlusion frames at the threshold that gives recall 0.6 on validation
+   episodes held out of the training split (no test label sets it), the interval of the ratio
+   of those rates over resampled test episodes, and those false alarms by what covers the
+   sensors (the truth's causes) and whether the run fails within 40 frames.
 """
 
 from __future__ import annotations
@@ -40,6 +41,7 @@ from data_tools.simulate.session import NO_PRECURSOR
 
 CENTRE_CONE_DEG = 10.0  # the heuristics look at beams within +-10 degrees of straight ahead
 CALM_FRAMES = 40  # a frame is calm when its run does not fail within this many frames
+RECALL = 0.6  # the reference learners' alarm thresholds give this recall on validation episodes
 
 
 def digest(folder: Path) -> dict[str, str]:
@@ -216,25 +218,31 @@ def reference_learner(episodes: Path, test_arrays: list) -> None:
     print(f"reference learner: features of {sum(map(len, split_features.values()))} episodes in "
           f"{time.perf_counter() - start:.0f} s")
     start = time.perf_counter()
-    results = evaluate_reference(split_features["train"], split_features["test"])
+    results = evaluate_reference(split_features["train"], split_features["test"], RECALL)
     memoryless, history = results["memoryless"], results["history"]
     ratio = memoryless.false_alarm_rate / history.false_alarm_rate \
         if history.false_alarm_rate > 0 else float("inf")
     spread = format_interval(*false_alarm_ratio_interval(
-        split_features["test"], memoryless.scores, history.scores), digits=2)
+        split_features["test"], memoryless.scores, history.scores,
+        (memoryless.threshold, history.threshold)), digits=2)
     print(f"  trees ({time.perf_counter() - start:.0f} s): test PR-AUC memoryless "
-          f"{memoryless.pr_auc:.3f}, history {history.pr_auc:.3f} (target >= 0.70); "
-          f"false alarms on {history.harmless_total_occlusion_frames} harmless total-occlusion "
-          f"frames at recall 0.6: memoryless {memoryless.false_alarm_rate:.3f}, "
-          f"history {history.false_alarm_rate:.3f} (ratio {ratio:.2f}, target >= 2; 95 % "
-          f"interval over the test episodes {spread})")
+          f"{memoryless.pr_auc:.3f}, history {history.pr_auc:.3f} (target >= 0.70)")
+    print(f"  alarm thresholds set at recall {RECALL} on {history.validation_episodes} "
+          f"validation episodes held out of the training split, applied to the test split: "
+          f"memoryless {memoryless.threshold:.3f} (test recall {memoryless.test_recall:.2f}), "
+          f"history {history.threshold:.3f} (test recall {history.test_recall:.2f})")
+    print(f"  false alarms on {history.harmless_total_occlusion_frames} harmless test "
+          f"total-occlusion frames at those thresholds: memoryless "
+          f"{memoryless.false_alarm_rate:.3f}, history {history.false_alarm_rate:.3f} (ratio "
+          f"{ratio:.2f}, target >= 2; 95 % interval over the test episodes {spread})")
     if all(a.truth is not None and "camera_occlusion_cause" in a.truth for a in test_arrays):
         labels = np.concatenate([e.failure for e in split_features["test"]])
         total = np.concatenate([e.total_occlusion for e in split_features["test"]])
         context = np.concatenate([occlusion_context(a) for a in test_arrays])
         print("  their false alarms by what covers the sensors and how far the run's failure is "
               "(frames: alarms memoryless / history):")
-        counts = {variant: false_alarms_by_context(labels, result.scores, total, context)
+        counts = {variant: false_alarms_by_context(labels, result.scores, total, context,
+                                                   result.threshold)
                   for variant, result in results.items()}
         for name, (frames, alarms) in counts["memoryless"].items():
             print(f"    {name}: {frames}: {alarms} / {counts['history'][name][1]}")

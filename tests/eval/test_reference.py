@@ -7,10 +7,11 @@ import numpy as np
 import pytest
 
 from roar_lab.eval.metrics import threshold_at_recall
+from roar_lab.data.windows import split_validation
 from roar_lab.eval.reference import (FEATURE_NAMES, MISSING, EpisodeFeatures, ReferenceLearner,
-                                     false_alarm_rate, false_alarm_ratio_interval,
-                                     false_alarms_by_context, image_features, lidar_features,
-                                     path_features, with_history)
+                                     evaluate_reference, false_alarm_rate,
+                                     false_alarm_ratio_interval, false_alarms_by_context,
+                                     image_features, lidar_features, path_features, with_history)
 
 START, END = -0.75 * np.pi, 0.75 * np.pi
 
@@ -79,9 +80,9 @@ def test_false_alarms_count_harmless_total_occlusion_frames_only():
     labels = np.array([[0, 0], [0, 0], [0, 1], [1, 1], [0, 0]])
     scores = np.array([[0.9, 0.9], [0.1, 0.2], [0.8, 0.8], [0.9, 0.9], [0.95, 0.1]])
     total = np.array([True, True, True, False, False])
-    rate, frames = false_alarm_rate(labels, scores, total, recall=0.6)
+    rate, frames = false_alarm_rate(labels, scores, total, threshold=0.8)
     assert frames == 2 and rate == 0.5  # frames 0 and 1 are harmless; only frame 0 alarms
-    rate, frames = false_alarm_rate(labels, scores, np.zeros(5, bool))
+    rate, frames = false_alarm_rate(labels, scores, np.zeros(5, bool), threshold=0.8)
     assert frames == 0 and np.isnan(rate)
 
 
@@ -90,9 +91,9 @@ def test_false_alarms_by_context_split_the_same_count():
     scores = np.array([[0.9, 0.9], [0.1, 0.2], [0.8, 0.8], [0.9, 0.9], [0.95, 0.1], [0.1, 0.9]])
     total = np.array([True, True, True, False, False, True])
     context = np.array(["leaf", "contact", "leaf", "leaf", "leaf", "leaf"])
-    counts = false_alarms_by_context(labels, scores, total, context, recall=0.6)
+    counts = false_alarms_by_context(labels, scores, total, context, threshold=0.8)
     assert counts == {"contact": (1, 0), "leaf": (2, 2)}  # frames 2-4 are not harmless ones
-    rate, frames = false_alarm_rate(labels, scores, total, recall=0.6)
+    rate, frames = false_alarm_rate(labels, scores, total, threshold=0.8)
     assert frames == 3 and rate == 2 / 3
 
 
@@ -113,7 +114,7 @@ def _occluded_episode(history_alarms: int):
 def _ratio_interval(*history_alarms: int, draws: int = 200):
     episodes, memoryless, history = zip(*(_occluded_episode(n) for n in history_alarms))
     return false_alarm_ratio_interval(list(episodes), np.concatenate(memoryless),
-                                      np.concatenate(history), draws=draws)
+                                      np.concatenate(history), (0.5, 0.5), draws=draws)
 
 
 def test_the_false_alarm_ratio_interval_resamples_whole_test_episodes():
@@ -121,6 +122,43 @@ def test_the_false_alarm_ratio_interval_resamples_whole_test_episodes():
     low, high = _ratio_interval(*[1, 3] * 4)  # ratio 2 over all, 4 or 4/3 episode by episode
     assert 4 / 3 < low < 2.0 < high < 4.0
     assert np.isnan(_ratio_interval(0, 0, draws=20)).all()  # no history alarm: no ratio
+
+
+def _random_episodes(count: int, seed: int, horizon: int = 3) -> list[EpisodeFeatures]:
+    """Episodes of 30 frames, every other one ending in a failure its features show coming."""
+    rng = np.random.default_rng(seed)
+    episodes = []
+    for index in range(count):
+        features = rng.normal(size=(30, 4))
+        failure = np.zeros((30, horizon), np.uint8)
+        if index % 2 == 0:
+            failure[-horizon - 2:] = 1
+            features[-horizon - 2:, 0] += 2.0
+        occlusion = rng.random((30, 2)) < 0.5
+        episodes.append(EpisodeFeatures(features, failure, occlusion))
+    return episodes
+
+
+def test_alarm_thresholds_come_from_validation_episodes_not_test_labels():
+    train, test = _random_episodes(12, seed=0), _random_episodes(6, seed=1)
+    results = evaluate_reference(train, test, recall=0.6, seed=0)
+    relabelled = [EpisodeFeatures(e.features, 1 - e.failure, e.occlusion) for e in test]
+    again = evaluate_reference(train, relabelled, recall=0.6, seed=0)
+    fitted, validation = split_validation(train, 0.15, 0)
+    for variant, result in results.items():
+        assert again[variant].threshold == result.threshold
+        np.testing.assert_array_equal(again[variant].scores, result.scores)
+        learner = ReferenceLearner(variant=variant, seed=0).fit(fitted)
+        val_labels = np.concatenate([e.failure for e in validation])
+        assert result.threshold == threshold_at_recall(val_labels, learner.predict(validation),
+                                                       0.6)
+        assert result.validation_episodes == len(validation)
+
+
+def test_a_validation_split_without_failures_is_an_error():
+    train = [e for e in _random_episodes(12, seed=0) if not e.failure.any()]
+    with pytest.raises(ValueError, match="validation episodes hold no failure"):
+        evaluate_reference(train, _random_episodes(2, seed=1))
 
 
 def test_a_step_without_positive_training_labels_predicts_zero(caplog):

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from roar_lab.data.episode import EpisodeReader, list_episodes
+from roar_lab.data.windows import split_validation
 from roar_lab.eval.reference import (FEATURE_NAMES, ReferenceLearner, episode_features,
                                      evaluate_reference)
 
@@ -39,7 +40,8 @@ def test_both_variants_fit_and_score_the_test_split(split_features):
         assert result.scores.shape == (frames, 10)
         assert 0.0 <= result.pr_auc <= 1.0, variant
         assert np.isnan(result.false_alarm_rate) or 0.0 <= result.false_alarm_rate <= 1.0
-    history = ReferenceLearner("history").fit(split_features["train"])
+    fitted, _ = split_validation(split_features["train"], 0.15, 0)  # the rest sets thresholds
+    history = ReferenceLearner("history").fit(fitted)
     np.testing.assert_array_equal(history.predict(split_features["test"]),
                                   results["history"].scores)  # deterministic for a seed
 

@@ -11,11 +11,13 @@ Two variants:
   from the last frames of a drift into the row.
 
 ``false_alarm_rate`` asks what the paper's thesis asks: at the threshold that gives a detector a
-chosen recall, how many frames with both sensors occluded but no failure ahead raise an alarm;
-``false_alarm_ratio_interval`` says how far the memoryless / history ratio of those rates could
-move on another test split of the same world (a bootstrap over the test episodes);
-``false_alarms_by_context`` counts the alarms per situation the caller names (what covers the
-sensors, how far the next failure is).
+chosen recall, how many frames with both sensors occluded but no failure ahead raise an alarm.
+``evaluate_reference`` sets that threshold on validation episodes held out of the training split
+(``split_validation``, as the networks' runs do) and applies it to the test split, so no test
+label chooses it; ``false_alarm_ratio_interval`` says how far the memoryless / history ratio of
+those rates could move on another test split of the same world (a bootstrap over the test
+episodes, the thresholds kept); ``false_alarms_by_context`` counts the alarms per situation the
+caller names (what covers the sensors, how far the next failure is).
 """
 
 from __future__ import annotations
@@ -47,6 +49,7 @@ LANE_BIN_M, LANE_MIN_POINTS = 0.02, 20
 # A quantity the frame does not show (a row line hidden by a leaf): a number, not NaN, so that
 # its change over the last frames still tells the trees what it was before.
 MISSING = 0.0
+VAL_FRACTION = 0.15  # of the training frames held out by episode for thresholds (data.val_fraction)
 
 
 @dataclass
@@ -61,6 +64,11 @@ class EpisodeFeatures:
     def total_occlusion(self) -> np.ndarray:
         """(frames,) both occlusion labels set."""
         return self.occlusion.all(axis=1)
+
+    @property
+    def frames(self) -> int:
+        """Frame count (with ``failure``, what ``split_validation`` reads of an episode)."""
+        return len(self.failure)
 
 
 def lidar_features(ranges_m: np.ndarray, start_angle_rad: float, end_angle_rad: float) -> list:
@@ -275,33 +283,32 @@ class ReferenceLearner:
 
 
 def false_alarm_rate(labels: np.ndarray, scores: np.ndarray, total_occlusion: np.ndarray,
-                     recall: float = 0.6) -> tuple[float, int]:
-    """(rate, frames): harmless total-occlusion frames whose score reaches the recall threshold.
+                     threshold: float) -> tuple[float, int]:
+    """(rate, frames): harmless total-occlusion frames whose score reaches ``threshold``.
 
     A frame is harmless when none of its horizon labels is set; it raises an alarm when any of
     its step scores is at or above the threshold.
     """
-    harmless, alarm = _harmless_alarms(labels, scores, total_occlusion, recall)
+    harmless, alarm = _harmless_alarms(labels, scores, total_occlusion, threshold)
     if not harmless.any():
         return float("nan"), 0
     return float(alarm[harmless].mean()), int(harmless.sum())
 
 
 def false_alarms_by_context(labels: np.ndarray, scores: np.ndarray, total_occlusion: np.ndarray,
-                            context: np.ndarray, recall: float = 0.6) -> dict[str, tuple[int, int]]:
+                            context: np.ndarray, threshold: float) -> dict[str, tuple[int, int]]:
     """{context: (harmless total-occlusion frames, alarms among them)}, as in
     ``false_alarm_rate``; ``context`` names each frame's situation (what covers the sensors,
     how far the failure is), so that the alarms can be traced to where they come from."""
-    harmless, alarm = _harmless_alarms(labels, scores, total_occlusion, recall)
+    harmless, alarm = _harmless_alarms(labels, scores, total_occlusion, threshold)
     context, alarm = np.asarray(context)[harmless], alarm[harmless]
     names, frames = np.unique(context, return_counts=True)
     return {str(name): (int(count), int(alarm[context == name].sum()))
             for name, count in zip(names, frames)}
 
 
-def _harmless_alarms(labels, scores, total_occlusion, recall):
-    """(frames,) masks: harmless total occlusion, and any step score at the recall threshold."""
-    threshold = threshold_at_recall(labels, scores, recall)
+def _harmless_alarms(labels, scores, total_occlusion, threshold):
+    """(frames,) masks: harmless total occlusion, and any step score at the threshold."""
     harmless = np.asarray(total_occlusion, dtype=bool) & ~np.asarray(labels, dtype=bool).any(axis=1)
     return harmless, (np.asarray(scores) >= threshold).any(axis=1)
 
@@ -309,35 +316,57 @@ def _harmless_alarms(labels, scores, total_occlusion, recall):
 @dataclass
 class ReferenceResult:
     variant: str
-    pr_auc: float
-    false_alarm_rate: float
+    pr_auc: float  # test
+    threshold: float  # gives ``recall`` on the validation episodes
+    test_recall: float  # what that threshold gives on the test split
+    false_alarm_rate: float  # test, at ``threshold``
     harmless_total_occlusion_frames: int
-    scores: np.ndarray
+    validation_episodes: int
+    scores: np.ndarray  # test
 
 
 def evaluate_reference(train: list[EpisodeFeatures], test: list[EpisodeFeatures],
-                       recall: float = 0.6, seed: int = 0) -> dict[str, ReferenceResult]:
-    """Fit both variants on ``train`` and score them on ``test``."""
+                       recall: float = 0.6, seed: int = 0,
+                       val_fraction: float = VAL_FRACTION) -> dict[str, ReferenceResult]:
+    """Fit both variants on ``train`` less the validation episodes that ``split_validation``
+    holds out (``val_fraction``, ``seed``), set each one's threshold at ``recall`` on those
+    validation episodes and score it on ``test`` at that threshold."""
+    from roar_lab.data.windows import split_validation
+
+    fitted, validation = split_validation(train, val_fraction, seed)
+    val_labels = np.concatenate([e.failure for e in validation])
+    if not val_labels.any():
+        raise ValueError("the validation episodes hold no failure: no threshold gives a recall")
     labels = np.concatenate([e.failure for e in test])
     total = np.concatenate([e.total_occlusion for e in test])
     results = {}
     for variant in VARIANTS:
-        scores = ReferenceLearner(variant=variant, seed=seed).fit(train).predict(test)
-        rate, frames = false_alarm_rate(labels, scores, total, recall)
-        results[variant] = ReferenceResult(variant, average_precision(labels, scores), rate,
-                                           frames, scores)
+        learner = ReferenceLearner(variant=variant, seed=seed).fit(fitted)
+        threshold = threshold_at_recall(val_labels, learner.predict(validation), recall)
+        scores = learner.predict(test)
+        rate, frames = false_alarm_rate(labels, scores, total, threshold)
+        results[variant] = ReferenceResult(
+            variant, average_precision(labels, scores), threshold,
+            _recall(labels, scores, threshold), rate, frames, len(validation), scores)
     return results
 
 
+def _recall(labels: np.ndarray, scores: np.ndarray, threshold: float) -> float:
+    """The share of positive (frame, step) pairs scored at or above ``threshold``."""
+    positive = np.asarray(labels, dtype=bool)
+    return float(np.mean(np.asarray(scores)[positive] >= threshold)) if positive.any() \
+        else float("nan")
+
+
 def false_alarm_ratio_interval(test: list[EpisodeFeatures], memoryless_scores: np.ndarray,
-                               history_scores: np.ndarray, recall: float = 0.6,
+                               history_scores: np.ndarray, thresholds: tuple[float, float],
                                draws: int = 1000, seed: int = 0) -> tuple[float, float]:
     """95 % interval of the memoryless / history false-alarm ratio over resampled test episodes.
 
     Each draw takes the test episodes with replacement (both learners' scores on the same
-    draw), sets each learner's threshold at ``recall`` on the drawn frames and divides the two
-    rates; draws without a failure, without a harmless total occlusion or in which the history
-    learner raises no alarm (an infinite ratio) are left out.
+    draw) and divides the two rates at the learners' fixed ``thresholds`` (memoryless, history;
+    set on validation episodes, ``evaluate_reference``); draws without a harmless total
+    occlusion or in which the history learner raises no alarm (an infinite ratio) are left out.
     """
     horizon = test[0].failure.shape[1]
     labels = np.concatenate([np.c_[e.failure, e.total_occlusion] for e in test])
@@ -346,10 +375,8 @@ def false_alarm_ratio_interval(test: list[EpisodeFeatures], memoryless_scores: n
 
     def ratio(drawn_labels: np.ndarray, drawn_scores: np.ndarray) -> float:
         failure, total = drawn_labels[:, :horizon], drawn_labels[:, horizon].astype(bool)
-        if not failure.any():
-            return float("nan")
-        memoryless = false_alarm_rate(failure, drawn_scores[:, :horizon], total, recall)[0]
-        history = false_alarm_rate(failure, drawn_scores[:, horizon:], total, recall)[0]
+        memoryless = false_alarm_rate(failure, drawn_scores[:, :horizon], total, thresholds[0])[0]
+        history = false_alarm_rate(failure, drawn_scores[:, horizon:], total, thresholds[1])[0]
         return memoryless / history if history > 0 else float("nan")
 
     resamples = draw_resamples(len(test), 1, draws, seed)
