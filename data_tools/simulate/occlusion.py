@@ -95,7 +95,8 @@ class LensCover:
 @dataclass
 class LidarCover:
     """A leaf in front of the scanner: returns a few centimetres away over a wide arc (a whole
-    leaf pressed on the window covers all of it, no beam seeing past)."""
+    leaf spans 271-280 degrees with no holes, so that, centred off the heading, it leaves the
+    far end of the 270-degree window seeing past it: docs/simulator.md)."""
 
     cause: str
     centre: float  # bearing, rad

@@ -1,7 +1,7 @@
 import numpy as np
 
 from data_tools.simulate import lidar
-from data_tools.simulate.occlusion import LidarCover
+from data_tools.simulate.occlusion import LidarCover, OcclusionEvents
 from data_tools.simulate.world import Circles
 
 
@@ -70,3 +70,22 @@ def test_a_leaf_on_the_scanner_makes_the_centre_median_small():
     ranges = cover.apply(clear, np.random.default_rng(0))
     centre = ranges[np.abs(lidar.BEAM_ANGLES) <= np.radians(107.5)]
     assert np.median(centre) < 0.3
+
+
+def test_a_whole_leaf_on_the_scanner_leaves_the_far_end_of_its_window_uncovered():
+    """A whole-window cover spans 271-280 degrees around a centre near straight ahead, so the
+    beams at the end of the 270-degree window away from its centre mostly still see past it."""
+    events = OcclusionEvents(np.random.default_rng(0))
+    clear = np.full(lidar.N_BEAMS, 2.0, dtype=np.float32)
+    uncovered = []
+    for _ in range(2000):
+        events.lidar = None
+        events._start_lidar(1, "hanging_leaf")
+        if events.lidar.half_span > np.radians(135):
+            seen = events.lidar.apply(clear, np.random.default_rng(0)) > 1.0
+            uncovered.append(seen)
+    uncovered = np.array(uncovered)
+    assert 0.75 < uncovered.any(axis=1).mean() < 0.9  # measured: 83 %
+    assert 20 < uncovered.sum(axis=1).mean() < 40  # beams per cover; measured: 30
+    centre = np.abs(lidar.BEAM_ANGLES) <= np.radians(107.5)
+    assert uncovered[:, centre].any(axis=1).mean() < 0.03  # measured: 1.3 %
