@@ -70,13 +70,15 @@ PRESETS: dict[str, Preset] = {
         ),
         Preset(
             "demo",
-            "a few thousand frames with the paper's label rates",
+            "a few thousand training frames with the paper's label rates, a test split large "
+            "enough for the demo's intervals",
             (
                 SplitSpec("train", fields=2, rows_per_field=3, frames=2400,
                           anomaly_fraction=0.0772, hazard_scale=1.15, frames_per_metre=5.2),
-                # 1,200 test frames: enough failures (about a dozen) for a test score that means
-                # something on a 15-minute CPU demo.
-                SplitSpec("test", fields=2, rows_per_field=2, frames=1200,
+                # Evaluation costs far less than training, so the test split is 10 times the
+                # 1,200 frames (about a dozen failures) whose figures were a draw: 30 rows of
+                # 400 frames, about 120 failures, the demo about 10 minutes on 2 cores.
+                SplitSpec("test", fields=5, rows_per_field=6, frames=12_000,
                           anomaly_fraction=0.1013, hazard_scale=1.65, frames_per_metre=4.7),
             ),
         ),

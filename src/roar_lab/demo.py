@@ -1,13 +1,15 @@
-"""python -m roar_lab.demo [--out demo_out] : the whole chain on simulated data, on a CPU.
+"""python -m roar_lab.demo [--out demo_out] [--seed S] : the whole chain on simulated data, on CPU.
 
 Simulates the `demo` preset as ROS 1 bags, converts and labels them, writes the shared camera trunk
 (a seeded random one at half resolution unless `--pretrain-steps N` pretrains it on the
 simulator's visual-navigation ground truth: the few steps that fit here explain nothing and a
 random trunk scored no worse, see docs/training.md), fills the feature cache of that trunk,
 trains ROAR and PAAD side by side (one core each, their output in `runs/MODEL.log`), fits the
-reference learner (gradient-boosted trees on hand-made sensor features,
-`roar_lab.eval.reference`) on the same training episodes, and prints their test PR-AUC and F1
-side by side. Every stage is the project's own command, run as a user
+two reference learners (gradient-boosted trees on hand-made sensor features, with and without
+their recent history, `roar_lab.eval.reference`) on the same training episodes, and prints the
+four models' test PR-AUC with 95 % intervals over resampled test episodes, ROAR's paired lead
+over PAAD, and `figure: PATH` (`demo.png`: PR curves, false alarms on harmless total occlusion
+at equal recall; `roar_lab.demo_report`). Every stage is the project's own command, run as a user
 would; a re-run skips what is finished.
 """
 
@@ -19,13 +21,18 @@ import sys
 import time
 from pathlib import Path
 
-from roar_lab.experiments.reference_runs import fit_reference_run
-from roar_lab.experiments.runs import read_run
+from threadpoolctl import threadpool_limits
+
+from roar_lab.demo_report import draw_figure, evaluate, print_report
+from roar_lab.experiments.names import MODEL_NAMES
+from roar_lab.experiments.reference_runs import MODEL_KEY, NAMES, fit_reference_run
+from roar_lab.experiments.runs import RunKey, RunRecord, read_run
 from roar_lab.experiments.workspace import (DataPaths, Stage, StageFailed, build_feature_cache,
                                             prepare_data, run_stages_at_once)
 from roar_lab.logs import add_logging_flags, configure_from_args
 
 MODELS = ("roar", "paad")
+FIGURE = "demo.png"
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -47,12 +54,11 @@ def main(argv: list[str] | None = None) -> int:
     except StageFailed as error:  # names the failed stage (each training with its log)
         print(f"error: {error}", file=sys.stderr)
         return 1
-    scores = {model: json.loads((runs / model / "scores.json").read_text()) for model in MODELS}
-    reference = runs / "reference_gbm"
-    if not (reference / "scores.json").exists():
-        fit_reference_run(read_run(runs / MODELS[0]), args.seed, reference, {})
-    scores["GBM"] = json.loads((reference / "scores.json").read_text())
-    print_table(scores, time.perf_counter() - started)
+    records = {MODEL_NAMES[model]: read_run(runs / model) for model in MODELS}
+    records.update(reference_runs(runs, records[MODEL_NAMES[MODELS[0]]], args.seed))
+    results = evaluate(records)
+    figure = draw_figure(results, out / FIGURE)
+    print_report(results, figure, (time.perf_counter() - started) / 60)
     return 0
 
 
@@ -73,13 +79,19 @@ def prepare_and_train(out: Path, args: argparse.Namespace) -> Path:
     return runs
 
 
-def print_table(scores: dict[str, dict], seconds: float) -> None:
-    positive_rate = next(iter(scores.values())).get("test/positive_rate", float("nan"))
-    print(f"\ntest split (chance PR-AUC = positive rate = {positive_rate:.3f}); {seconds / 60:.1f} min")
-    print(f"{'model':<8}{'PR-AUC':>8}{'F1@0.5':>8}{'F1@val thr':>12}")
-    for model, values in scores.items():
-        print(f"{model:<8}{values['test/pr_auc']:>8.3f}{values['test/f1']:>8.3f}"
-              f"{values.get('test/f1_at_val_threshold', float('nan')):>12.3f}")
+def reference_runs(runs: Path, network: RunRecord, seed: int) -> dict[str, RunRecord]:
+    """Both reference learners fitted on ``network``'s training episodes (a finished one is
+    kept), by name: `runs/reference_gbm` (history) and `runs/reference_gbm_memoryless`."""
+    features = {}  # the episodes' hand-made features, shared by the two variants
+    records = {}
+    for variant, name in NAMES.items():
+        model = MODEL_KEY if variant == "history" else f"{MODEL_KEY}_{variant}"
+        if not (runs / model / "scores.json").exists():
+            with threadpool_limits(1):  # on cores other work shares, OpenMP's threads stall
+                fit_reference_run(network, seed, runs / model, features, variant)
+        records[name] = RunRecord(RunKey(model, "none", seed), runs / model,
+                                  json.loads((runs / model / "scores.json").read_text()))
+    return records
 
 
 if __name__ == "__main__":
