@@ -1,6 +1,7 @@
 # python -m roar_lab.experiments NAME --scale cpu : the simulator's `cpu` preset on 2 CPU cores
-# with the feature cache. Every model and 5 seeds; fewer frames (4,800 training, 2,400 test, about
-# a sixth of the paper's) and epochs (12 instead of 50) than the paper, and windows of 32 frames
+# with the feature cache. Every model and 5 seeds; fewer training frames (4,800, about a sixth of
+# the paper's) and epochs (12 instead of 50) than the paper, a larger test split (36,000 frames,
+# about 360 episodes: the paired intervals' width is mostly the test episodes'), windows of 32 frames
 # every 8 in batches of 8 (the paper: 8, non-overlapping, batches of 16; the same frames per batch
 # and per epoch as 16-frame windows every 4 in batches of 16): on shorter windows ROAR's state,
 # carried over whole test episodes, turned unstable (8 frames: 2 of 3 seeds) or latched on one
@@ -18,6 +19,7 @@ jobs: 2  # two single-threaded training processes, one per core
 train_overrides: [experiment=demo, trainer.max_epochs=12, data.num_workers=0, callbacks=none,
                   data.window_length=32, data.window_stride=8, data.batch_size=8]
 bootstrap_draws: 1000  # resamples of test episodes and seeds behind each 95 % interval
+resolution_target: 0.05  # the median paired half-width of Table I this scale is sized for
 inference:
   warmup: 10
   steps: 50

@@ -1,6 +1,5 @@
 """Aggregation over fabricated run folders: seed summaries, the paper's layout, files written."""
 
-import csv
 import json
 import math
 
@@ -12,6 +11,7 @@ from roar_lab.experiments import table1, table3
 from roar_lab.experiments.aggregate import best_record, summarise
 from roar_lab.experiments.names import MODEL_ORDER
 from roar_lab.experiments.runs import RunKey, read_runs
+from roar_lab.experiments.report import read_csv_rows
 from roar_lab.experiments.scale import load_scale
 from roar_lab.experiments.workspace import Workspace
 
@@ -35,8 +35,16 @@ def test_summary_mean_std_and_best_seed(tmp_path):
     assert best_record(records).key.seed == 1
 
 
+def test_the_best_seed_is_chosen_on_validation_not_test(tmp_path):
+    for seed, (val, test) in enumerate([(0.7, 0.2), (0.3, 0.9)]):
+        fabricate_run(tmp_path / "runs", "roar", "none", seed, {**scores(test, 0.1), "val/pr_auc": val})
+    records = read_runs(tmp_path / "runs")
+    assert best_record(records).key.seed == 0
+    assert summarise(records, ("test/pr_auc",)).best == {"test/pr_auc": pytest.approx(0.2)}
+
+
 def test_one_seed_has_no_spread_and_missing_metric_names_the_file(tmp_path):
-    fabricate_run(tmp_path / "runs", "paad", "none", 0, {"test/pr_auc": 0.3})
+    fabricate_run(tmp_path / "runs", "paad", "none", 0, {"test/pr_auc": 0.3, "val/pr_auc": 0.3})
     records = read_runs(tmp_path / "runs")
     assert math.isnan(summarise(records, ("test/pr_auc",)).std["test/pr_auc"])
     with pytest.raises(KeyError, match="scores.json.*test/f1"):
@@ -74,8 +82,7 @@ def workspace_with_runs(tmp_path, models, ablations, seeds=2) -> Workspace:
 
 
 def read_csv(path):
-    with open(path) as handle:
-        return list(csv.DictReader(handle))
+    return read_csv_rows(path)
 
 
 def test_table1_from_run_folders_in_the_papers_layout(tmp_path):

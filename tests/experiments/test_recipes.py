@@ -1,14 +1,16 @@
 """Every recipe at the smoke scale, end to end through the command line, in one experiment folder."""
 
-import csv
 import os
+import shutil
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from roar_lab.experiments.runs import RunKey, RunsFailed, ensure_runs, read_runs
+from roar_lab.experiments.report import read_csv_provenance, read_csv_rows
 from roar_lab.experiments.scale import load_scale
 from roar_lab.experiments.workspace import Workspace
 
@@ -34,8 +36,7 @@ def smoke_out(tmp_path_factory):
 
 
 def rows(path):
-    with open(path) as handle:
-        return list(csv.DictReader(handle))
+    return read_csv_rows(path)
 
 
 def test_every_recipe_writes_its_table_and_figures(smoke_out):
@@ -50,7 +51,7 @@ def test_every_recipe_writes_its_table_and_figures(smoke_out):
     assert curves["ROAR"]["Seeds"] == "1" and 0.0 <= float(curves["ROAR"]["epoch 1"]) <= 1.0
     assert (smoke_out / "curves.png").read_bytes()[:4] == b"\x89PNG"
     claims = rows(smoke_out / "summary.csv")
-    assert len(claims) == 14 and {row["Holds here"] for row in claims} <= {
+    assert len(claims) == 20 and {row["Holds here"] for row in claims} <= {
         "holds", "does not hold", "not resolved"}
 
 
@@ -129,3 +130,76 @@ def test_curves_without_runs_is_an_error_that_names_the_folder(tmp_path):
     result = experiments("curves", "--scale", "smoke", "--out", str(tmp_path), timeout=120)
     assert result.returncode == 1 and "Traceback" not in result.stderr
     assert f"{tmp_path / 'runs'}: no finished run" in result.stderr
+
+
+PUBLISH = Path(__file__).parents[2] / "experiments" / "publish_results.py"
+
+
+def publish(*args):
+    return subprocess.run([sys.executable, str(PUBLISH), *args], capture_output=True, text=True,
+                          env=ENV, timeout=300)
+
+
+@pytest.fixture(scope="module")
+def published(smoke_out, tmp_path_factory):
+    dest = tmp_path_factory.mktemp("published") / "smoke"
+    result = publish(str(smoke_out), str(dest))
+    assert result.returncode == 0, result.stdout + result.stderr
+    return dest
+
+
+def test_the_published_copy_recomputes_every_interval_and_claim(published):
+    assert {"table1_runs.csv", "table1_bootstrap.npz", "table2_timings.csv", "fig5_runs.csv",
+            "occlusion_runs.csv", "scale.json"} <= {path.name for path in published.iterdir()}
+    result = publish("--check", str(published))
+    assert result.returncode == 0, result.stdout + result.stderr
+    for name in ("table1", "table2", "table3", "fig5", "occlusion", "summary", "resolution"):
+        assert name in result.stdout
+
+
+def test_a_changed_number_fails_the_check_naming_it(published, tmp_path):
+    tampered = tmp_path / "tampered"
+    shutil.copytree(published, tampered)
+    table = tampered / "table1.csv"
+    text = table.read_text()
+    value = read_csv_rows(table)[5]["Average PR-AUC"]
+    table.write_text(text.replace(value, str(float(value) + 0.001), 1))
+    result = publish("--check", str(tampered))
+    assert result.returncode == 1
+    assert "table1.csv: row 'ROAR', column 'Average PR-AUC'" in result.stderr
+
+
+def test_a_changed_draw_fails_the_check_of_its_interval(published, tmp_path):
+    tampered = tmp_path / "tampered"
+    shutil.copytree(published, tampered)
+    with np.load(tampered / "table3_bootstrap.npz") as stored:
+        draws = {key: stored[key] for key in stored.files}
+    draws["ROAR|Average PR-AUC"] = draws["ROAR|Average PR-AUC"] + 0.5
+    np.savez(tampered / "table3_bootstrap.npz", **draws)
+    result = publish("--check", str(tampered))
+    assert result.returncode == 1 and "table3.csv: row 'ROAR', column 'Average PR-AUC 95% CI'" \
+        in result.stderr
+
+
+def test_every_result_file_says_where_it_comes_from(smoke_out):
+    header = (smoke_out / "table1.md").read_text()
+    assert "- Simulator: version 3 (the current version)." in header
+    assert "- Code: tables by git commit" in header
+    assert "training runs and reference fits by git commit" in header
+    assert "- Command: `python -m roar_lab.experiments all --scale smoke --out DIR`." in header
+    for path in smoke_out.glob("*.*"):
+        if path.suffix in (".md", ".csv"):
+            assert str(smoke_out) not in path.read_text(), path
+    assert read_csv_provenance(smoke_out / "table1.csv")[0].startswith("Scale `smoke`")
+    with np.load(smoke_out / "table1_bootstrap.npz") as stored:
+        assert any("Packages: roar_lab" in line for line in stored["provenance"])
+    assert b"Simulator: version 3" in (smoke_out / "fig5.png").read_bytes()
+
+
+def test_table1_names_each_models_yardstick(smoke_out):
+    table1 = {row["Model"]: row for row in rows(smoke_out / "table1.csv")}
+    assert table1["ROAR"]["Yardstick"] == "Reference (GBM)"
+    assert table1["PAAD"]["Yardstick"] == "Reference (memoryless GBM)"
+    claims = {row["Claim"]: row for row in rows(smoke_out / "summary.csv")}
+    assert claims["PAAD beats its yardstick on average PR-AUC"]["Numbers"].startswith(
+        "yardstick Reference (memoryless GBM): PAAD")

@@ -1,6 +1,5 @@
 """Table II's interleaved timing rounds, its intervals and their recomputation from the timings."""
 
-import csv
 from collections import Counter
 
 import numpy as np
@@ -8,6 +7,7 @@ import pytest
 
 from roar_lab.eval.bootstrap import format_interval, interval
 from roar_lab.experiments import table2
+from roar_lab.experiments.report import read_csv_rows
 from roar_lab.experiments.scale import load_scale
 from roar_lab.experiments.workspace import Workspace
 
@@ -34,8 +34,7 @@ def difference_interval(means, rounds=5):
 
 
 def rows(path):
-    with open(path) as handle:
-        return list(csv.DictReader(handle))
+    return read_csv_rows(path)
 
 
 def test_overlapping_timings_leave_the_difference_unresolved():

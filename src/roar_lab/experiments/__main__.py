@@ -46,6 +46,17 @@ def make_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def user_command(args: argparse.Namespace, out: Path) -> str:
+    """The command as a user would type it, for result headers: the output folder relative to
+    the working folder, or `DIR` (never a path of this machine)."""
+    cwd = Path.cwd().resolve()
+    shown = out.relative_to(cwd).as_posix() if out.is_relative_to(cwd) else "DIR"
+    options = [f"--{name} {value}" for name, value in (("seeds", args.seeds), ("jobs", args.jobs))
+               if value is not None]
+    return " ".join(["python -m roar_lab.experiments", args.name, "--scale", args.scale,
+                     "--out", shown, *options])
+
+
 def main(argv: list[str] | None = None) -> int:
     args = make_parser().parse_args(argv)
     configure_from_args(args)
@@ -54,9 +65,8 @@ def main(argv: list[str] | None = None) -> int:
                  if value is not None}
     scale = dataclasses.replace(scale, **overrides)
     out = (args.out or Path("experiments_out") / args.scale).resolve()
-    arguments = argv if argv is not None else sys.argv[1:]
-    command = " ".join(["python -m roar_lab.experiments", *arguments])
-    workspace = Workspace(out, scale, command)
+    workspace = Workspace(out, scale, user_command(args, out))
+    workspace.save_scale()
     started = time.perf_counter()
     names = (*RECIPES, *EXTRA) if args.name == "all" else (args.name,)
     try:

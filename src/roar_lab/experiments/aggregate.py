@@ -1,4 +1,8 @@
-"""Seeds -> table rows: mean (and spread) over seeds, and the best seed by test PR-AUC (paper)."""
+"""Seeds -> table rows: mean (and spread) over seeds, and the best seed by validation PR-AUC.
+
+The paper picks its "best model" by test PR-AUC; here the choice is the validation split's, so
+that no test label takes part in a selection (the best seed's scores are still test scores).
+"""
 
 from __future__ import annotations
 
@@ -9,7 +13,7 @@ import numpy as np
 
 from roar_lab.experiments.runs import RunRecord
 
-BEST_BY = "test/pr_auc"  # paper: "the model of the 5 training runs with the highest PR-AUC"
+BEST_BY = "val/pr_auc"  # the paper ranks its 5 runs by test PR-AUC; we rank them by validation
 
 
 @dataclass(frozen=True)
@@ -55,7 +59,8 @@ def group_by(records: list[RunRecord], field: str) -> dict[str, list[RunRecord]]
 
 
 def best_record(records: list[RunRecord]) -> RunRecord:
-    """The seed with the highest test PR-AUC (the paper's "best model")."""
+    """The seed with the highest validation PR-AUC (the paper's "best model", chosen without
+    the test split)."""
     if not records:
         raise ValueError("no finished runs to choose from")
     return max(records, key=lambda record: _ranking_value(record))

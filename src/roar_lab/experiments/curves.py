@@ -16,7 +16,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from roar_lab.experiments.names import ABLATION_NAMES, MODEL_NAMES
-from roar_lab.experiments.report import Table, save_figure, write_tables
+from roar_lab.experiments.report import Table
 from roar_lab.experiments.runs import RunRecord, read_runs
 from roar_lab.experiments.workspace import Workspace
 
@@ -75,7 +75,7 @@ def _padded(curves: list[np.ndarray], epochs: int) -> np.ndarray:
     return padded
 
 
-def curve_figure(groups: dict[str, list[np.ndarray]], path: Path) -> Path:
+def curve_figure(groups: dict[str, list[np.ndarray]]):
     figure, axes = plt.subplots(figsize=(7, 4.5))
     for name, curves in groups.items():
         padded = _padded(curves, max(len(curve) for curve in curves))
@@ -86,7 +86,7 @@ def curve_figure(groups: dict[str, list[np.ndarray]], path: Path) -> Path:
     axes.set(xlabel="epoch", ylabel="validation PR-AUC",
              title="Learning curves: mean over seeds (band: their range)")
     axes.legend(fontsize=7)
-    return save_figure(figure, path)
+    return figure
 
 
 def run(workspace: Workspace) -> list[Path]:
@@ -95,7 +95,6 @@ def run(workspace: Workspace) -> list[Path]:
     if not groups:
         raise FileNotFoundError(f"{workspace.runs}: no finished run with per-epoch metrics; "
                                 f"run table1 or table3 first")
-    written = write_tables(workspace.root, "curves", [curve_table(groups)],
-                           header=workspace.header("Learning curves"))
-    written.append(curve_figure(groups, workspace.output("curves.png")))
+    written = workspace.write_tables("curves", [curve_table(groups)], "Learning curves")
+    written.append(workspace.save_figure(curve_figure(groups), "curves.png"))
     return written

@@ -23,7 +23,7 @@ from roar_lab.experiments.aggregate import best_record
 from roar_lab.experiments.names import PAPER_THRESHOLD
 from roar_lab.eval.predictions import SplitPredictions
 from roar_lab.experiments.predictions import run_predictions
-from roar_lab.experiments.report import Table, save_figure, write_tables
+from roar_lab.experiments.report import Table
 from roar_lab.experiments.runs import ensure_runs, run_config, run_keys
 from roar_lab.experiments.workspace import Workspace, run_stage
 
@@ -63,9 +63,9 @@ def run(workspace: Workspace) -> list[Path]:
     episode_path = Path(predictions["ROAR"].episode_paths[example.episode])
     figure = fig4_figure(episode_path, example, predictions,
                          data_settings(run_config(roar)).preprocess)
-    written = write_tables(workspace.root, "fig4", [example_table(example, episode_path, predictions)],
-                           header=workspace.header("Fig. 4"))
-    written.append(save_figure(figure, workspace.output("fig4.png")))
+    written = workspace.write_tables("fig4", [example_table(example, episode_path, predictions)],
+                                     "Fig. 4")
+    written.append(workspace.save_figure(figure, "fig4.png"))
     recording = workspace.output("fig4.rrd")
     run_stage("review (Fig. 4 recording)", "roar_lab.review", str(episode_path),
               "--checkpoint", str(paad.path), "--reset-state", str(roar.path),

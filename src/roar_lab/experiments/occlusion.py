@@ -27,7 +27,7 @@ from roar_lab.eval.bootstrap import bootstrap_rates, draw_resamples, format_inte
 from roar_lab.eval.metrics import threshold_at_recall
 from roar_lab.experiments.names import MODEL_NAMES, MODEL_ORDER
 from roar_lab.experiments.predictions import run_predictions
-from roar_lab.experiments.report import Table, save_draws, save_figure, write_tables
+from roar_lab.experiments.report import Table
 from roar_lab.experiments.runs import (RunRecord, ensure_runs, load_run_model, run_keys,
                                       split_episodes)
 from roar_lab.experiments.scale import SyntheticSettings
@@ -37,6 +37,7 @@ from roar_lab.experiments.workspace import Workspace
 from roar_lab.viz.synthetic_occlusion import SyntheticOcclusion
 
 Flags = tuple[np.ndarray, np.ndarray]  # (flag per frame or clip, its test episode index)
+RUN_COLUMNS = ["Model", "Seed", "FA real frames", "Miss real frames"]  # then the rate columns
 
 
 def alarm_threshold(record: RunRecord, recall: float) -> float:
@@ -69,11 +70,11 @@ def run(workspace: Workspace) -> list[Path]:
     ks = list(range(min(settings.max_occluded, settings.clip_length) + 1))
     occlusion, features = SyntheticOcclusion(mode=settings.mode), TrunkFeatures()
     occluded = [occlude_clips(clips, ks, occlusion) for clips in (clear, hazard)]
-    results = {}
+    results, seeds = {}, {}
     for model in MODEL_ORDER:
+        runs = sorted((r for r in records if r.key.model == model), key=lambda r: r.key.seed)
         per_seed = []
-        for record in sorted((r for r in records if r.key.model == model),
-                             key=lambda r: r.key.seed):
+        for record in runs:
             threshold = alarm_threshold(record, settings.alarm_recall)
             entry = {"run": load_run_model(record)}
             sweeps = [occlusion_sweep(entry, clips, features)["run"].max(axis=2)
@@ -83,15 +84,21 @@ def run(workspace: Workspace) -> list[Path]:
                 columns[f"false_alarm k={k}"] = (sweeps[0][:, i] >= threshold, clip_episodes[0])
                 columns[f"miss k={k}"] = (sweeps[1][:, i] < threshold, clip_episodes[1])
             per_seed.append(columns)
-        results[model] = per_seed
-    resamples = {seeds: draw_resamples(len(episodes), seeds, workspace.scale.bootstrap_draws)
-                 for seeds in {len(per_seed) for per_seed in results.values()}}
-    table, draws = robustness_table(results, ks, len(clear), len(hazard), settings, resamples)
-    written = write_tables(workspace.root, "occlusion", [table],
-                           header=workspace.header("Occlusion robustness"))
-    written.append(save_draws(workspace.root, "occlusion", draws))
-    written.append(save_figure(robustness_figure(results, ks), workspace.output("occlusion.png")))
-    return written
+        results[model], seeds[model] = per_seed, [record.key.seed for record in runs]
+    resamples = {count: draw_resamples(len(episodes), count, workspace.scale.bootstrap_draws)
+                 for count in {len(per_seed) for per_seed in results.values()}}
+    runs_table = Table("Occlusion robustness: every run", RUN_COLUMNS + list(_columns(ks)))
+    draws = {}
+    for model, per_seed in results.items():
+        add_run_rows(runs_table, MODEL_NAMES[model], seeds[model], per_seed, ks)
+        draws.update(rate_draws(MODEL_NAMES[model], per_seed, ks, resamples[len(per_seed)]))
+    table = table_from_runs(runs_table.rows, draws, list(_columns(ks)))
+    table.notes.append(table_note(settings, len(clear), len(hazard)))
+    return [*workspace.write_tables("occlusion", [table], "Occlusion robustness"),
+            *workspace.write_tables("occlusion_runs", [runs_table], "Occlusion robustness, "
+                                                                    "every run"),
+            workspace.save_draws("occlusion", draws),
+            workspace.save_figure(robustness_figure(results, ks), "occlusion.png")]
 
 
 def _rate(flags: np.ndarray) -> float:
@@ -116,39 +123,57 @@ def _columns(ks: list[int]) -> dict[str, str]:
     return columns
 
 
-def robustness_table(results: dict, ks: list[int], clear_clips: int, hazard_clips: int,
-                     settings: SyntheticSettings, resamples: dict) -> tuple[Table, dict]:
-    """The table, and the bootstrap draws of each (model, column)."""
-    columns = _columns(ks)
+def add_run_rows(table: Table, name: str, seeds: list[int], per_seed: list[dict[str, Flags]],
+                 ks: list[int]) -> None:
+    """One row per run: its real occluded frame counts and every rate."""
+    for seed, flags in zip(seeds, per_seed):
+        table.add(name, seed, int(np.size(flags["false_alarm"][0])),
+                  int(np.size(flags["miss"][0])),
+                  *(_rate(flags[key][0]) for key in _columns(ks).values()))
+
+
+def rate_draws(name: str, per_seed: list[dict[str, Flags]], ks: list[int], resamples
+               ) -> dict[str, np.ndarray]:
+    """The bootstrap draws of each of a model's rates, by "MODEL|column"."""
+    return {f"{name}|{column}": bootstrap_rates([seed[key][0] for seed in per_seed],
+                                                [seed[key][1] for seed in per_seed], resamples)
+            for column, key in _columns(ks).items()}
+
+
+def table_from_runs(run_rows: list[list], draws: dict[str, np.ndarray], columns: list[str]
+                    ) -> Table:
+    """The table of the per-run rows (`occlusion_runs.csv`: RUN_COLUMNS, then the rate
+    ``columns``) and the draws: each rate's mean over seeds with its interval; the real frames
+    counted in the first seed."""
     names = ["Model", "Seeds", "FA real frames", "Miss real frames"]
     for column in columns:
         names += [column, f"{column} 95% CI"]
     table = Table("Occlusion robustness: false-alarm (FA) and miss rates under total occlusion",
                   names)
+    by_model: dict[str, list[dict]] = {}
+    for row in run_rows:
+        by_model.setdefault(str(row[0]), []).append(dict(zip(RUN_COLUMNS + columns, row)))
+    for name, runs in by_model.items():
+        row = [name, len(runs), int(runs[0]["FA real frames"]), int(runs[0]["Miss real frames"])]
+        for column in columns:
+            row += [_mean([float(run[column]) for run in runs]),
+                    format_interval(*interval(draws[f"{name}|{column}"]))]
+        table.add(*row)
+    return table
+
+
+def table_note(settings: SyntheticSettings, clear_clips: int, hazard_clips: int) -> str:
     obstacle = ("" if settings.obstacle_within_m is None else
                 f"with an obstacle within {settings.obstacle_within_m:g} m ahead where the "
                 f"episodes carry ground truth")
-    draws = {}
-    for model, per_seed in results.items():
-        row = [MODEL_NAMES[model], len(per_seed),
-               int(np.size(per_seed[0]["false_alarm"][0])) if per_seed else 0,
-               int(np.size(per_seed[0]["miss"][0])) if per_seed else 0]
-        for column, key in columns.items():
-            values = bootstrap_rates([seed[key][0] for seed in per_seed],
-                                     [seed[key][1] for seed in per_seed],
-                                     resamples[len(per_seed)]) if per_seed else np.array([])
-            draws[f"{MODEL_NAMES[model]}|{column}"] = values
-            row += [mean_rate(per_seed, key), format_interval(*interval(values))]
-        table.add(*row)
-    table.notes.append(
-        f"Rates at the threshold that gives each run a validation recall of "
-        f"{settings.alarm_recall:g} over (frame, step) pairs, on the frame score (highest "
-        f"probability over the horizon); mean over seeds, 95% CI by bootstrap over test episodes "
-        f"and seeds. Real: test frames with both occlusion labels, without (FA) or with (miss) a "
-        f"failure in the horizon. k: the last k frames of {clear_clips} clear clips (FA) and of "
-        f"{hazard_clips} clips ending before a failure {obstacle} (miss) occluded on both "
-        f"sensors ({settings.mode} images, LiDAR under 0.3 m); k=0 = unoccluded.")
-    return table, draws
+    return (f"Rates at the threshold that gives each run a validation recall of "
+            f"{settings.alarm_recall:g} over (frame, step) pairs, on the frame score (highest "
+            f"probability over the horizon); mean over seeds, 95% CI by bootstrap over test "
+            f"episodes and seeds. Real: test frames with both occlusion labels, without (FA) or "
+            f"with (miss) a failure in the horizon. k: the last k frames of {clear_clips} clear "
+            f"clips (FA) and of {hazard_clips} clips ending before a failure {obstacle} (miss) "
+            f"occluded on both sensors ({settings.mode} images, LiDAR under 0.3 m); k=0 = "
+            f"unoccluded. Every run: occlusion_runs.csv; the draws: occlusion_bootstrap.npz.")
 
 
 def robustness_figure(results: dict, ks: list[int]):

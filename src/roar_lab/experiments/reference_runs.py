@@ -25,6 +25,8 @@ from roar_lab.data.windows import read_episode_info, split_validation
 from roar_lab.eval.metrics import average_precision, best_f1_threshold, f1_score
 from roar_lab.eval.reference import EpisodeFeatures, ReferenceLearner, episode_features
 from roar_lab.eval.predictions import SplitPredictions, cache_path, save_predictions
+from roar_lab.models import build_model
+from roar_lab.provenance import code_state
 from roar_lab.experiments.runs import RunKey, RunRecord, run_config
 from roar_lab.experiments.workspace import Workspace
 
@@ -33,6 +35,12 @@ NAME = "Reference (GBM)"
 MEMORYLESS_NAME = "Reference (memoryless GBM)"
 NAMES = {"history": NAME, "memoryless": MEMORYLESS_NAME}  # by roar_lab.eval.reference variant
 MODEL_KEY = "reference_gbm"
+
+
+def yardstick(model: str) -> str:
+    """The reference row a network is held to: the history variant for a model with a
+    recurrent state, the memoryless one for a model that sees one frame at a time."""
+    return NAME if build_model(model).is_recurrent else MEMORYLESS_NAME
 
 
 def reference_dir(workspace: Workspace, seed: int, variant: str = "history") -> Path:
@@ -84,7 +92,8 @@ def fit_reference_run(network: RunRecord, seed: int, folder: Path,
         "test/pr_auc": test_pr_auc,
         "test/f1": f1_score(test.failure_labels, test.failure_probs, 0.5),
         "test/f1_at_val_threshold": f1_score(test.failure_labels, test.failure_probs, threshold),
-        "test/positive_rate": float(np.mean(test.failure_labels))})
+        "test/positive_rate": float(np.mean(test.failure_labels)),
+        "code": code_state().as_dict()})
     log.info(f"== {NAMES[variant]} seed {seed}: test PR-AUC {test_pr_auc:.3f}")
 
 

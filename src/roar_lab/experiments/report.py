@@ -19,6 +19,9 @@ import numpy as np  # noqa: E402
 
 from roar_lab.atomic import atomic_output, write_text_atomic  # noqa: E402
 
+COMMENT = "# "  # a CSV line starting with it is provenance, not data
+PROVENANCE_KEY = "provenance"  # the draws file's entry that holds its provenance lines
+
 
 @dataclass
 class Table:
@@ -56,8 +59,10 @@ class Table:
         return buffer.getvalue()
 
 
-def write_tables(out: Path, name: str, tables: list[Table], header: str = "") -> list[Path]:
-    """`out/NAME.md` with every table; `out/NAME.csv` for one table, else `NAME_1.csv`, ..."""
+def write_tables(out: Path, name: str, tables: list[Table], header: str = "",
+                 provenance: list[str] = ()) -> list[Path]:
+    """`out/NAME.md` with every table; `out/NAME.csv` for one table, else `NAME_1.csv`, ...; the
+    CSV files open with the ``provenance`` lines as `# ` comments (`read_csv_rows` skips them)."""
     out.mkdir(parents=True, exist_ok=True)
     markdown = (header + "\n" if header else "") + "\n".join(table.markdown() for table in tables)
     written = [out / f"{name}.md"]
@@ -65,8 +70,25 @@ def write_tables(out: Path, name: str, tables: list[Table], header: str = "") ->
     for index, table in enumerate(tables):
         suffix = "" if len(tables) == 1 else f"_{index + 1}"
         written.append(out / f"{name}{suffix}.csv")
-        write_text_atomic(written[-1], table.csv())
+        write_text_atomic(written[-1], csv_text(table, provenance))
     return written
+
+
+def csv_text(table: Table, provenance: list[str] = ()) -> str:
+    """The table as CSV, after its provenance lines as `# ` comments."""
+    return "".join(f"{COMMENT}{line}\n" for line in provenance) + table.csv()
+
+
+def read_csv_rows(path: Path) -> list[dict[str, str]]:
+    """A result CSV's rows by column name, its `# ` provenance lines skipped."""
+    with open(path, newline="") as handle:
+        return list(csv.DictReader(line for line in handle if not line.startswith(COMMENT)))
+
+
+def read_csv_provenance(path: Path) -> list[str]:
+    """A result CSV's provenance lines (its leading `# ` comments)."""
+    with open(path) as handle:
+        return [line[len(COMMENT):].rstrip("\n") for line in handle if line.startswith(COMMENT)]
 
 
 def draws_file(root: Path, name: str) -> Path:
@@ -74,10 +96,11 @@ def draws_file(root: Path, name: str) -> Path:
     return root / f"{name}_bootstrap.npz"
 
 
-def save_draws(root: Path, name: str, draws: dict[str, np.ndarray]) -> Path:
+def save_draws(root: Path, name: str, draws: dict[str, np.ndarray],
+               provenance: list[str] = ()) -> Path:
     path = draws_file(root, name)
     with atomic_output(path) as file:
-        np.savez(file, **draws)
+        np.savez(file, **draws, **{PROVENANCE_KEY: np.array(list(provenance), dtype=str)})
     return path
 
 
@@ -87,14 +110,16 @@ def read_draws(root: Path, name: str) -> dict[str, np.ndarray]:
     if not path.exists():
         return {}
     with np.load(path) as stored:
-        return {key: stored[key] for key in stored.files}
+        return {key: stored[key] for key in stored.files if key != PROVENANCE_KEY}
 
 
-def save_figure(figure, path: Path) -> Path:
-    """Save a matplotlib figure as PNG atomically and close it."""
+def save_figure(figure, path: Path, provenance: list[str] = ()) -> Path:
+    """Save a matplotlib figure as PNG atomically (``provenance`` in its Description text
+    chunk) and close it."""
     try:
         with atomic_output(path) as file:
-            figure.savefig(file, format="png", dpi=120, bbox_inches="tight")
+            figure.savefig(file, format="png", dpi=120, bbox_inches="tight",
+                           metadata={"Description": "\n".join(provenance)} if provenance else None)
     finally:
         plt.close(figure)
     return path

@@ -2,12 +2,16 @@
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass, field
+from pathlib import Path
 
 from omegaconf import MISSING, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 from roar_lab.configs import config_files
+
+SCALE_FILE = "scale.json"  # in an experiment folder: the scale its results were made at
 
 
 @dataclass
@@ -60,6 +64,15 @@ class Scale:
     @property
     def simulator_seed(self) -> int:
         return self.simulator.seed
+
+
+def load_saved_scale(folder: Path) -> Scale:
+    """The scale an experiment folder's results were made at (its `scale.json`)."""
+    path = folder / SCALE_FILE
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: no such file (written by python -m roar_lab.experiments)")
+    saved = json.loads(path.read_text())
+    return scale_from_yaml(saved.pop("name"), json.dumps(saved), str(path))
 
 
 def scale_names() -> list[str]:

@@ -2,10 +2,11 @@
 
 Reads the CSV tables the other recipes wrote (only the ones present) and states, claim by claim,
 what the paper reports and whether it holds here, with the numbers it rests on. Where a table
-saved bootstrap draws (`NAME_bootstrap.npz`: Tables I and III, the occlusion table), two rows are
+saved bootstrap draws (`NAME_bootstrap.npz`: Tables I-III, Fig. 5, the occlusion table), two rows are
 compared draw by draw, paired by test episode and seed: a claim `holds` or `does not hold` when
-the 95 % interval of the difference excludes 0, and is `not resolved` when it contains 0. Other
-claims (timings, Fig. 5) compare the table's numbers. A second table says how small a paired
+the 95 % interval of the difference excludes 0, and is `not resolved` when it contains 0: the
+timings of Table II are paired by round, Fig. 5's scores by the clips' episodes and seeds. A
+claim on a table without draws compares its numbers. A second table says how small a paired
 difference of mean test PR-AUC the runs resolve: the half-widths of those intervals over every
 pair of rows of Tables I and III, split into the parts of the test episodes and of the seeds
 (`DIR/resolution.md`, `resolution.csv`); a third projects them to other numbers of seeds and
@@ -14,7 +15,6 @@ says how many test episodes the scale's `resolution_target` would need (`DIR/siz
 
 from __future__ import annotations
 
-import csv
 from dataclasses import dataclass
 from itertools import combinations
 from pathlib import Path
@@ -23,8 +23,11 @@ from typing import Callable
 import numpy as np
 
 from roar_lab.eval.bootstrap import Spread, compare, format_interval, interval
+from roar_lab.experiments.fig5 import SCORE as FIG5_SCORE
+from roar_lab.experiments.fig5 import draw_key as fig5_draw_key
+from roar_lab.experiments.names import MODEL_NAMES, MODEL_ORDER
 from roar_lab.experiments.reference_runs import NAMES as REFERENCE_NAMES
-from roar_lab.experiments.report import Table, read_draws, write_tables
+from roar_lab.experiments.report import Table, read_csv_rows, read_draws
 from roar_lab.experiments.scale import Scale
 from roar_lab.experiments.seed_tables import SPREAD_COLUMN
 from roar_lab.experiments.workspace import Workspace
@@ -91,20 +94,52 @@ def _highest(name: str, column: str) -> Check:
     return check
 
 
+def _beats_yardstick(name: str, column: str) -> Check:
+    """The verdict on "name beats the reference row of its `Yardstick` cell"."""
+    def check(rows: dict, draws: dict) -> tuple[str, str]:
+        yardstick = rows[name]["Yardstick"]
+        verdict, numbers = _greater(name, yardstick, column)(rows, draws)
+        return verdict, f"yardstick {yardstick}: {numbers}"
+    return check
+
+
+def _fig5_change(rows: dict, draws: dict, model: str, k: int) -> tuple[float, np.ndarray | None]:
+    """The model's mean score at k minus at k=0, and its bootstrap draws (None without draws)."""
+    change = (float(rows[str(k)][f"{model} {FIG5_SCORE}"])
+              - float(rows["0"][f"{model} {FIG5_SCORE}"]))
+    at_k, at_0 = draws.get(fig5_draw_key(model, k)), draws.get(fig5_draw_key(model, 0))
+    return change, None if at_k is None or at_0 is None else at_k - at_0
+
+
+def _fig5_verdict(change: float, change_draws: np.ndarray | None) -> tuple[str, str]:
+    """"holds" when the change is positive beyond its interval (or, without draws, by more than
+    MEANINGFUL_CHANGE)."""
+    if change_draws is None:
+        return _verdict(change > MEANINGFUL_CHANGE), ""
+    direction, _, (low, high) = compare(change_draws, np.zeros_like(change_draws))
+    verdict = UNRESOLVED if direction == "not resolved" else _verdict(direction == "higher")
+    return verdict, f", 95% CI {format_interval(low, high)}"
+
+
 def _fig5_rise(k: int) -> Check:
     def check(rows: dict, draws: dict) -> tuple[str, str]:
-        rise = {model: float(rows[str(k)][f"{model} mean score"]) - float(rows["0"][f"{model} mean score"])
-                for model in ("PAAD", "ROAR")}
-        return _verdict(rise["ROAR"] < rise["PAAD"] - MEANINGFUL_CHANGE), (
-            f"score rise from k=0 to k={k}: PAAD {rise['PAAD']:+.3f}, ROAR {rise['ROAR']:+.3f}")
+        (paad, paad_draws), (roar, roar_draws) = (_fig5_change(rows, draws, model, k)
+                                                  for model in ("PAAD", "ROAR"))
+        difference = (None if paad_draws is None or roar_draws is None
+                      else paad_draws - roar_draws)
+        verdict, spread = _fig5_verdict(paad - roar, difference)
+        return verdict, (f"score rise from k=0 to k={k}: PAAD {paad:+.3f}, ROAR {roar:+.3f}; "
+                         f"difference {paad - roar:+.3f}{spread}")
     return check
 
 
 def _fig5_grows(rows: dict, draws: dict) -> tuple[str, str]:
-    ks = sorted(rows, key=int)
-    first, last = float(rows[ks[0]]["ROAR mean score"]), float(rows[ks[-1]]["ROAR mean score"])
-    return _verdict(last > first + MEANINGFUL_CHANGE), (
-        f"ROAR mean score k={ks[0]}: {first:.3f}, k={ks[-1]}: {last:.3f}")
+    last = max(rows, key=int)
+    change, change_draws = _fig5_change(rows, draws, "ROAR", int(last))
+    verdict, spread = _fig5_verdict(change, change_draws)
+    return verdict, (f"ROAR mean score k=0: {float(rows['0'][f'ROAR {FIG5_SCORE}']):.3f}, "
+                     f"k={last}: {float(rows[last][f'ROAR {FIG5_SCORE}']):.3f}; change "
+                     f"{change:+.3f}{spread}")
 
 
 CLAIMS = (
@@ -116,6 +151,8 @@ CLAIMS = (
           _greater("IO-ROAR", "CNN-LSTM", "Average PR-AUC")),
     Claim("table1", "IO-ROAR beats the multi-modal NMFNet on average PR-AUC",
           _greater("IO-ROAR", "NMFNet", "Average PR-AUC")),
+    *(Claim("table1", f"{MODEL_NAMES[model]} beats its yardstick on average PR-AUC",
+            _beats_yardstick(MODEL_NAMES[model], "Average PR-AUC")) for model in MODEL_ORDER),
     Claim("table3", "ROAR beats No State on average PR-AUC",
           _greater("ROAR", "No State", "Average PR-AUC")),
     Claim("table3", "ROAR beats No Occlusion on average PR-AUC",
@@ -136,22 +173,22 @@ CLAIMS = (
 
 
 def read_rows(path: Path, key: str) -> dict[str, dict]:
-    with open(path) as handle:
-        return {row[key]: row for row in csv.DictReader(handle)}
+    return {row[key]: row for row in read_csv_rows(path)}
 
 
-def run(workspace: Workspace) -> list[Path]:
+def claims_table(root: Path) -> Table:
+    """Every claim checked on the tables (CSV) and draws of folder ``root``."""
     table = Table("The paper's claims, checked on this folder's results",
                   ["Claim", "Checked on", "Holds here", "Numbers"])
     missing = []
     for claim in CLAIMS:
-        path = workspace.root / f"{claim.source}.csv"
+        path = root / f"{claim.source}.csv"
         if not path.exists():
             missing.append(claim.source)
             continue
         rows = read_rows(path, "k" if claim.source == "fig5" else "Model")
         try:
-            verdict, numbers = claim.check(rows, read_draws(workspace.root, claim.source))
+            verdict, numbers = claim.check(rows, read_draws(root, claim.source))
         except (KeyError, ValueError) as error:
             verdict, numbers = UNRESOLVED, f"cannot check: {error}"
         table.add(claim.text, claim.source, verdict, numbers)
@@ -160,14 +197,16 @@ def run(workspace: Workspace) -> list[Path]:
     if missing:
         table.notes.append(f"Not checked (recipe not run in this folder): "
                            f"{', '.join(sorted(set(missing)))}.")
-    written = write_tables(workspace.root, "summary", [table], header=workspace.header("Summary"))
+    return table
+
+
+def run(workspace: Workspace) -> list[Path]:
+    written = workspace.write_tables("summary", [claims_table(workspace.root)], "Summary")
     resolution, sizing = resolution_tables(workspace.root, workspace.scale)
     if resolution.rows:
-        written += write_tables(workspace.root, "resolution", [resolution],
-                                header=workspace.header("Resolution"))
+        written += workspace.write_tables("resolution", [resolution], "Resolution")
     if sizing.rows:
-        written += write_tables(workspace.root, "sizing", [sizing],
-                                header=workspace.header("Sizing"))
+        written += workspace.write_tables("sizing", [sizing], "Sizing")
     return written
 
 

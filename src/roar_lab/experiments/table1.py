@@ -8,12 +8,14 @@ from pathlib import Path
 
 from roar_lab.experiments.names import MODEL_NAMES, MODEL_ORDER, modality
 from roar_lab.experiments.reference_runs import (MEMORYLESS_NAME, NAME, NAMES,
-                                                   ensure_reference_runs)
-from roar_lab.experiments.report import save_draws, write_tables
+                                                   ensure_reference_runs, yardstick)
 from roar_lab.experiments.runs import ensure_runs, run_keys
 from roar_lab.experiments.seed_tables import (best_runs, group_from_runs, pr_curve_figure,
                                               seed_table)
 from roar_lab.experiments.workspace import Workspace
+
+TITLE = "Table I: performance of the anomaly detection methods"
+LABEL_COLUMNS = ["Model", "Modality", "Yardstick"]
 
 
 def run(workspace: Workspace) -> list[Path]:
@@ -24,19 +26,20 @@ def run(workspace: Workspace) -> list[Path]:
     features = {}  # the episodes' hand-made features, shared by the two variants
     for variant, name in NAMES.items():
         named.append((name, ensure_reference_runs(workspace, last_model_runs, variant, features)))
-    modalities = [modality(model) for model in MODEL_ORDER] + ["Multi-Modal"] * len(NAMES)
-    table, draws = seed_table("Table I: performance of the anomaly detection methods",
-                       [group_from_runs([name, kind], runs)
-                        for (name, runs), kind in zip(named, modalities)],
-                       ["Model", "Modality"], workspace.scale.bootstrap_draws)
-    table.notes.append(f"{NAME}: gradient-boosted trees per horizon step on hand-made "
-                       f"LiDAR, path and image features and their changes over the last 1 and 3 "
-                       f"frames (roar_lab.eval.reference), fitted on the same training episodes "
-                       f"per seed; a yardstick for what the data holds. {MEMORYLESS_NAME}: the "
-                       f"same trees on the current frame's features only, the yardstick for a "
-                       f"detector without memory (PAAD).")
-    written = write_tables(workspace.root, "table1", [table], header=workspace.header("Table I"))
-    written.append(save_draws(workspace.root, "table1", draws))
-    written.append(pr_curve_figure("Table I: test PR curves (best seed)", best_runs(named),
-                                   workspace.output("table1_pr_curves.png")))
-    return written
+    labels = [[modality(model), yardstick(model)] for model in MODEL_ORDER]
+    labels += [["Multi-Modal", "-"]] * len(NAMES)
+    result = seed_table(TITLE, [group_from_runs([name, *cells], runs)
+                                for (name, runs), cells in zip(named, labels)],
+                        LABEL_COLUMNS, workspace.scale.bootstrap_draws)
+    result.table.notes.append(
+        f"{NAME}: gradient-boosted trees per horizon step on hand-made LiDAR, path and image "
+        f"features and their changes over the last 1 and 3 frames (roar_lab.eval.reference), "
+        f"fitted on the same training episodes per seed; a yardstick for what the data holds. "
+        f"{MEMORYLESS_NAME}: the same trees on the current frame's features only. Yardstick: the "
+        f"reference row a model is held to, {NAME} for a model with a recurrent state, "
+        f"{MEMORYLESS_NAME} for one that sees a frame at a time.")
+    return [*workspace.write_tables("table1", [result.table], "Table I"),
+            *workspace.write_tables("table1_runs", [result.runs], "Table I, every run"),
+            workspace.save_draws("table1", result.draws),
+            workspace.save_figure(pr_curve_figure("Table I: test PR curves (best seed)",
+                                                  best_runs(named)), "table1_pr_curves.png")]

@@ -27,7 +27,6 @@ Statistics (recomputable from `table2_timings.csv` alone, one row per model, rou
 
 from __future__ import annotations
 
-import csv
 import time
 from collections import defaultdict
 from dataclasses import astuple, dataclass, fields
@@ -42,7 +41,7 @@ from roar_lab.atomic import write_text_atomic
 from roar_lab.eval.bootstrap import format_interval, interval
 from roar_lab.experiments.machine import device_name
 from roar_lab.experiments.names import MODEL_NAMES, MODEL_ORDER
-from roar_lab.experiments.report import Table, save_draws, write_tables
+from roar_lab.experiments.report import Table, csv_text, read_csv_rows
 from roar_lab.experiments.scale import InferenceSettings
 from roar_lab.experiments.workspace import Workspace
 from roar_lab.models import StepInputs, build_model, count_parameters
@@ -144,17 +143,16 @@ def difference_draws(first_by_round: list[np.ndarray], second_by_round: list[np.
             - timing_draws(second_by_round, draws, seed))
 
 
-def write_timings(path: Path, timings: list[Timing]) -> Path:
+def write_timings(path: Path, timings: list[Timing], provenance: list[str] = ()) -> Path:
     rows = [list(astuple(timing)) for timing in timings]
-    write_text_atomic(path, Table(path.name, TIMING_COLUMNS, rows).csv())
+    write_text_atomic(path, csv_text(Table(path.name, TIMING_COLUMNS, rows), provenance))
     return path
 
 
 def read_timings(path: Path) -> list[Timing]:
     """The rows of a `table2_timings.csv`."""
-    with open(path) as handle:
-        return [Timing(row["model"], int(row["round"]), int(row["order"]), int(row["step"]),
-                       float(row["time_ms"])) for row in csv.DictReader(handle)]
+    return [Timing(row["model"], int(row["round"]), int(row["order"]), int(row["step"]),
+                   float(row["time_ms"])) for row in read_csv_rows(path)]
 
 
 def timing_note(settings: InferenceSettings, draws: int) -> str:
@@ -183,9 +181,9 @@ def write_results(workspace: Workspace, timers: dict[str, RoundTimer],
         table.add(model, median, format_interval(low, high), parameters[model],
                   *PAPER.get(model, (float("nan"), float("nan"))))
     table.notes.append(timing_note(settings, draws))
-    written = write_tables(workspace.root, "table2", [table], header=workspace.header("Table II"))
-    return written + [write_timings(workspace.root / TIMINGS_FILE, timings),
-                      save_draws(workspace.root, "table2", saved)]
+    written = workspace.write_tables("table2", [table], "Table II")
+    return written + [write_timings(workspace.root / TIMINGS_FILE, timings, workspace.provenance()),
+                      workspace.save_draws("table2", saved)]
 
 
 def run(workspace: Workspace) -> list[Path]:

@@ -6,6 +6,7 @@ stages); finished stages are skipped on a re-run.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import logging
 import os
@@ -17,11 +18,16 @@ from pathlib import Path
 
 import torch
 
+from data_tools.simulate.generate import SIMULATOR_VERSION
+from data_tools.simulate.output import MANIFEST_NAME
+from roar_lab.atomic import write_json_atomic
 from roar_lab.build import datamodule_from_config, model_from_config
 from roar_lab.configs import compose_config
 from roar_lab.experiments.machine import machine_description
-from roar_lab.experiments.scale import Scale
+from roar_lab.experiments.report import Table, save_draws, save_figure, write_tables
+from roar_lab.experiments.scale import SCALE_FILE, Scale
 from roar_lab.pretrain import describe
+from roar_lab.provenance import CodeState, code_state, package_versions
 
 log = logging.getLogger(__name__)
 
@@ -143,6 +149,12 @@ class Workspace:
                          self.scale.pretrain_steps, self.scale.pretrain_image_downscale)
             self.prepared = True
 
+    def save_scale(self) -> Path:
+        """`DIR/scale.json`: the scale as this folder's results use it (overrides included)."""
+        path = self.output(SCALE_FILE)
+        write_json_atomic(path, dataclasses.asdict(self.scale))
+        return path
+
     def output(self, name: str) -> Path:
         self.root.mkdir(parents=True, exist_ok=True)
         return self.root / name
@@ -154,15 +166,59 @@ class Workspace:
             return f"pretrained for {self.scale.pretrain_steps} steps (no summary found)"
         return describe(json.loads(summary.read_text()))
 
-    def header(self, title: str) -> str:
-        """Markdown lines that say what produced a result file: scale, data, machine, date."""
+    def provenance(self) -> list[str]:
+        """What produced this folder's results, one fact a line: scale and data, simulator
+        version, code (the runs' and this process's), command, machine and packages, date."""
         scale = self.scale
-        return "\n".join([
-            f"# {title} ({scale.name} scale)", "",
-            f"- Scale `{scale.name}` (conf/scale/{scale.name}.yaml): simulator preset "
+        return [
+            f"Scale `{scale.name}` (conf/scale/{scale.name}.yaml): simulator preset "
             f"`{scale.simulator_preset}` (seed {scale.simulator_seed}), {scale.seeds} seed(s), "
             f"training overrides `{' '.join(scale.train_overrides)}`, camera trunk: "
             f"{self.trunk_description()}.",
-            *([f"- Command: `{self.command}`."] if self.command else []),
-            f"- Machine: {machine_description()}.",
-            f"- Written {time.strftime('%Y-%m-%d %H:%M %Z')} into `{self.root}`.", ""])
+            f"Simulator: {simulator_description(self.data.logs)}.",
+            f"Code: tables by {code_state().describe()}; training runs and reference fits by "
+            f"{runs_code_description([self.runs, *self.root.glob('reference*')])}.",
+            *([f"Command: `{self.command}`."] if self.command else []),
+            f"Machine: {machine_description()}.",
+            f"Packages: {package_versions()}.",
+            f"Written {time.strftime('%Y-%m-%d %H:%M %Z')}."]
+
+    def write_tables(self, name: str, tables: list[Table], title: str) -> list[Path]:
+        """`NAME.md` (under a provenance header) and `NAME.csv` (provenance as comments)."""
+        return write_tables(self.root, name, tables, header=self.header(title),
+                            provenance=self.provenance())
+
+    def save_figure(self, figure, filename: str) -> Path:
+        return save_figure(figure, self.output(filename), self.provenance())
+
+    def save_draws(self, name: str, draws: dict) -> Path:
+        return save_draws(self.root, name, draws, self.provenance())
+
+    def header(self, title: str) -> str:
+        """Markdown lines that say what produced a result file (``provenance``)."""
+        return "\n".join([f"# {title} ({self.scale.name} scale)", "",
+                          *(f"- {line}" for line in self.provenance()), ""])
+
+
+def simulator_description(logs: Path) -> str:
+    """The simulator version the folder's logs were made with, against today's."""
+    manifest = logs / MANIFEST_NAME
+    if not manifest.exists():
+        return f"no {MANIFEST_NAME} (logs not simulated here)"
+    version = json.loads(manifest.read_text()).get("version", "unknown")
+    if version == SIMULATOR_VERSION:
+        return f"version {version} (the current version)"
+    return (f"version {version}, NOT the current version {SIMULATOR_VERSION}: these results "
+            f"predate the current simulator")
+
+
+def runs_code_description(folders: list[Path]) -> str:
+    """The code states the runs under ``folders`` recorded (their scores.json), with counts."""
+    states: dict[str, int] = {}
+    for scores in sorted(path for folder in folders for path in folder.rglob("scores.json")):
+        code = json.loads(scores.read_text()).get("code")
+        described = CodeState(**code).describe() if code else "unrecorded code"
+        states[described] = states.get(described, 0) + 1
+    if not states:
+        return "no runs"
+    return "; ".join(f"{described} ({count} runs)" for described, count in states.items())
