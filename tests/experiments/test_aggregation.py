@@ -88,7 +88,8 @@ def read_csv(path):
 def test_table1_from_run_folders_in_the_papers_layout(tmp_path):
     workspace = workspace_with_runs(tmp_path, MODEL_ORDER, ["none"])
     written = table1.run(workspace)  # every run is finished: nothing is trained
-    assert {path.name for path in written} == {"table1.md", "table1.csv", "table1_bootstrap.npz",
+    assert {path.name for path in written} == {"table1.md", "table1.csv", "table1_runs.md",
+                                               "table1_runs.csv", "table1_bootstrap.npz",
                                                "table1_pr_curves.png"}
     rows = read_csv(tmp_path / "table1.csv")
     assert [row["Model"] for row in rows] == ["CNN-LSTM", "IO-ROAR", "NMFNet", "Graph Fusion",
@@ -106,7 +107,7 @@ def test_table1_from_run_folders_in_the_papers_layout(tmp_path):
         low, high = (float(v) for v in roar[column].strip("[]").split(","))
         assert 0.0 <= low <= high <= 1.0
     markdown = (tmp_path / "table1.md").read_text()
-    assert "| ROAR | Multi-Modal | 0.605 | [" in markdown and "| 0.610 | 0.305 |" in markdown
+    assert "| ROAR | Multi-Modal | Reference (GBM) | 0.605 | [" in markdown and "| 0.610 | 0.305 |" in markdown
     assert "bootstrap over test episodes and seeds" in markdown
     with np.load(tmp_path / "table1_bootstrap.npz") as draws:
         for key in ("", "|test episodes", "|seeds"):

@@ -31,8 +31,8 @@ def summarise(records: list[RunRecord], metrics: tuple[str, ...]) -> SeedSummary
     """Mean, sample standard deviation (NaN for one seed) and best-seed values of `metrics`."""
     if not records:
         raise ValueError("no finished runs to summarise")
-    values = {metric: np.array([_metric(record, metric) for record in records]) for metric in metrics}
-    ranking = np.array([_metric(record, BEST_BY) for record in records])
+    values = {metric: np.array([metric_value(record, metric) for record in records]) for metric in metrics}
+    ranking = np.array([metric_value(record, BEST_BY) for record in records])
     best = int(np.nanargmax(ranking)) if not np.all(np.isnan(ranking)) else 0
     return SeedSummary(
         runs=len(records),
@@ -44,7 +44,8 @@ def summarise(records: list[RunRecord], metrics: tuple[str, ...]) -> SeedSummary
         best_seed=records[best].key.seed)
 
 
-def _metric(record: RunRecord, metric: str) -> float:
+def metric_value(record: RunRecord, metric: str) -> float:
+    """A run's score ``metric`` (NaN where stored as null); a KeyError names its file."""
     if metric not in record.scores:
         raise KeyError(f"{record.path / 'scores.json'}: no {metric!r}")
     value = record.scores[metric]

@@ -27,7 +27,7 @@ from roar_lab.eval.bootstrap import (AveragePrecision, F1AtThreshold, Resamples,
                                      Statistic, bootstrap, bootstrap_seeds, draw_resamples,
                                      every_seed, format_interval, interval)
 from roar_lab.eval.metrics import longest_false_alarm, precision_recall_curve
-from roar_lab.experiments.aggregate import best_record, summarise
+from roar_lab.experiments.aggregate import best_record, metric_value, summarise
 from roar_lab.experiments.predictions import run_predictions
 from roar_lab.experiments.report import Table
 from roar_lab.experiments.runs import RunKey, RunRecord
@@ -104,7 +104,7 @@ def seed_table(title: str, groups: list[SeedGroup], label_columns: list[str], dr
         saved.update(_spread_draws(group, resamples, episodes))
         for record, scores in zip(group.records, group.scores):
             runs.add(*group.labels, record.key.seed,
-                     *(float(record.scores[key]) for key in RUN_COLUMNS[1:-1]),
+                     *(metric_value(record, key) for key in RUN_COLUMNS[1:-1]),
                      longest_false_alarm(scores.labels, scores.scores, scores.episode,
                                          float(record.scores["val/best_threshold"])))
     return SeedTable(table_from_runs(title, label_columns, runs.rows, saved, draws), runs, saved)
