@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from roar_lab.experiments.runs import RunKey, RunsFailed, ensure_runs, read_runs
-from roar_lab.experiments.report import read_csv_provenance, read_csv_rows
+from roar_lab.experiments.report import read_csv_provenance, read_csv_rows, read_draws
 from roar_lab.experiments.scale import load_scale
 from roar_lab.experiments.workspace import Workspace
 
@@ -85,10 +85,10 @@ def test_tables_hold_numbers_from_the_runs(smoke_out):
     assert "FA real occlusion 95% CI" in occlusion["ROAR"]
     assert "Average PR-AUC 95% CI" in table1["ROAR"]
     assert "validation recall of 0.6" in (smoke_out / "occlusion.md").read_text()
-    for name in ("table1", "table3", "occlusion"):
-        with np.load(smoke_out / f"{name}_bootstrap.npz") as draws:
-            assert draws.files and all(len(draws[key]) == 200 for key in draws.files
-                                       if not key.endswith("|sizes"))
+    for name in ("table1", "table3", "occlusion", "fig5"):
+        draws = read_draws(smoke_out, name)
+        assert draws and all(len(values) == 200 for key, values in draws.items()
+                             if not key.endswith("|sizes"))
 
 
 def test_occlusion_thresholds_give_every_model_the_same_validation_recall(smoke_out):
