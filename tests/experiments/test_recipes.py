@@ -186,7 +186,8 @@ def test_every_result_file_says_where_it_comes_from(smoke_out):
     assert "- Simulator: version 3 (the current version)." in header
     assert "- Code: tables by git commit" in header
     assert "training runs and reference fits by git commit" in header
-    assert "- Command: `python -m roar_lab.experiments all --scale smoke --out DIR`." in header
+    assert "- Command: `python -m roar_lab.experiments " in header  # all, or the last recipe
+    assert " --scale smoke --out DIR`." in header
     for path in smoke_out.glob("*.*"):
         if path.suffix in (".md", ".csv"):
             assert str(smoke_out) not in path.read_text(), path
