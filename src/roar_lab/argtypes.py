@@ -1,13 +1,16 @@
-"""argparse types for numeric flags: a bad value is a usage error that names the flag.
+"""argparse types for numeric flags and output files: a bad value is a usage error naming the flag.
 
 `type=positive_float` and friends make argparse print `argument --rate-hz: ...` and exit with
-status 2 instead of accepting NaN, a negative rate or a zero horizon and failing (or hanging) later.
+status 2 instead of accepting NaN, a negative rate or a zero horizon and failing (or hanging) later;
+`type=output_file` does the same for an output that could never be written, before any work.
 """
 
 from __future__ import annotations
 
 import argparse
 import math
+import os
+from pathlib import Path
 
 
 def finite_float(text: str) -> float:
@@ -62,3 +65,26 @@ def non_negative_int(text: str) -> int:
 
 def port_number(text: str) -> int:
     return _integer(text, 1, 65535)
+
+
+def output_path_problem(path: Path) -> str | None:
+    """Why a file could not be written at `path` (a folder there, a file where its folder would
+    be, no write permission or a read-only file system), or None."""
+    if path.is_dir():
+        return f"{path} is a folder, not a file"
+    folder = path.parent
+    while not folder.exists():
+        folder = folder.parent
+    if not folder.is_dir():
+        return f"{folder} is a file, so {path} cannot be created"
+    if not os.access(folder, os.W_OK | os.X_OK):
+        return f"{folder} is not writable (permissions or a read-only file system)"
+    return None
+
+
+def output_file(text: str) -> Path:
+    path = Path(text)
+    problem = output_path_problem(path)
+    if problem:
+        raise argparse.ArgumentTypeError(problem)
+    return path

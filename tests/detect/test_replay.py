@@ -17,7 +17,8 @@ from roar_lab.detect import Detector
 from roar_lab.detect.__main__ import main
 from roar_lab.detect.output_mcap import (DetectorOutputWriter, TOPIC_ALARM, TOPIC_INPUT_ERROR,
                                          TOPIC_PROBABILITY)
-from roar_lab.detect.replay import replay_episodes
+from roar_lab.detect.replay import episode_files, replay_episodes
+from damaged import flip_byte, truncate
 from viz.tiny_episodes import tiny_frames, write_tiny_episode
 
 
@@ -44,7 +45,7 @@ def read_messages(path):
 
 def test_replay_writes_one_probability_per_frame_next_to_the_inputs(episodes, tmp_path):
     out = tmp_path / "out.mcap"
-    report = replay_episodes(Detector(CountingModel()), [episodes], out)
+    report = replay_episodes(Detector(CountingModel()), episode_files([episodes]), out)
     summary, messages, metadata = read_messages(out)
     counts = Counter(topic for topic, _ in messages)
     assert counts[TOPIC_PROBABILITY] == counts[TOPIC_ALARM] == 11
@@ -152,3 +153,34 @@ def test_bad_numeric_flags_are_usage_errors(episodes, tmp_path, capsys, flag, va
               flag, value])
     group = flag.split("-")[2]  # the usage error names the flag or its group
     assert raised.value.code == 2 and f"--{group}" in capsys.readouterr().err
+
+
+def test_cli_stops_on_a_damaged_episode_before_replaying_any(tmp_path, monkeypatch, capsys):
+    fake_loader(monkeypatch)
+    write_tiny_episode(tmp_path / "a.mcap", tiny_frames(6))
+    damaged = flip_byte(write_tiny_episode(tmp_path / "z.mcap", tiny_frames(5)), "start")
+    out = tmp_path / "out" / "detect.mcap"
+    assert main([str(tmp_path), "--checkpoint", "best.ckpt", "--out", str(out)]) == 1
+    captured = capsys.readouterr()
+    assert f"{damaged}: damaged chunk" in captured.err and "--skip-damaged" in captured.err
+    assert "steps over" not in captured.out and not out.exists()
+
+
+def test_cli_skips_damaged_episodes_when_asked_and_lists_them(tmp_path, monkeypatch, capsys):
+    fake_loader(monkeypatch)
+    write_tiny_episode(tmp_path / "a.mcap", tiny_frames(6))
+    damaged = truncate(write_tiny_episode(tmp_path / "z.mcap", tiny_frames(5)))
+    out = tmp_path / "detect.mcap"
+    assert main([str(tmp_path), "--checkpoint", "best.ckpt", "--out", str(out),
+                 "--skip-damaged"]) == 0
+    captured = capsys.readouterr()
+    assert "6 steps over 1 episodes" in captured.out
+    assert "skipped 1 damaged episode(s)" in captured.err and str(damaged) in captured.err
+
+
+def test_cli_out_a_folder_is_a_usage_error_before_any_work(episodes, tmp_path, monkeypatch, capsys):
+    fake_loader(monkeypatch)
+    with pytest.raises(SystemExit) as raised:
+        main([str(episodes), "--checkpoint", "best.ckpt", "--out", str(tmp_path)])
+    assert raised.value.code == 2
+    assert f"argument --out: {tmp_path} is a folder" in capsys.readouterr().err

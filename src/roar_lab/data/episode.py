@@ -10,6 +10,7 @@ import dataclasses
 import io
 import json
 import math
+import struct
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Iterator
@@ -18,10 +19,12 @@ import numpy as np
 from foxglove_schemas_protobuf.CompressedImage_pb2 import CompressedImage
 from foxglove_schemas_protobuf.LaserScan_pb2 import LaserScan
 from foxglove_schemas_protobuf.PosesInFrame_pb2 import PosesInFrame
+import zstandard
+from mcap.data_stream import ReadDataStream
 from mcap.exceptions import McapError
 from mcap.reader import SeekingReader
-from mcap.records import MessageIndex
-from mcap.stream_reader import StreamReader
+from mcap.records import Chunk, MessageIndex
+from mcap.stream_reader import StreamReader, breakup_chunk
 from mcap.writer import CompressionType, Writer
 from mcap_protobuf.schema import register_schema
 
@@ -87,6 +90,12 @@ TRUTH_TEXT_FIELDS = tuple(name for name, spec in TRUTH_SCHEMA["properties"].item
 
 class EpisodeFormatError(ValueError):
     """An episode file that is missing, corrupt or not in this format; the message names it."""
+
+
+# What reading a damaged chunk raises: a CRC mismatch (a ValueError), data that does not
+# decompress (zstd; lz4 raises RuntimeError), records cut short.
+DAMAGED_DATA_ERRORS = (McapError, ValueError, EOFError, struct.error, zstandard.ZstdError,
+                       RuntimeError)
 
 
 @dataclass
@@ -328,7 +337,8 @@ def write_episode(path: str | Path, metadata: EpisodeMetadata, frames: list[Fram
 class EpisodeReader:
     """Reads an episode: metadata, random access to frame i through the MCAP index, whole arrays.
 
-    The file is opened lazily and reopened after pickling, so a reader can be handed to DataLoader
+    Every chunk read is checked (its CRC and its decompression); a damaged one raises an
+    `EpisodeFormatError` naming the file. `verify()` checks them all at once. The file is opened lazily and reopened after pickling, so a reader can be handed to DataLoader
     workers (each opens its own handle).
     """
 
@@ -338,21 +348,27 @@ class EpisodeReader:
         self._reader: SeekingReader | None = None
         try:
             summary = self._mcap().get_summary()
-        except (McapError, ValueError, EOFError, StopIteration) as error:
+        except (*DAMAGED_DATA_ERRORS, StopIteration) as error:
             raise EpisodeFormatError(f"{self.path}: cannot read the MCAP summary "
                                      f"(truncated or corrupt): {error}") from error
         if summary is None:
             raise EpisodeFormatError(f"{self.path}: no MCAP summary (truncated or not indexed)")
         self._topic_by_channel = {cid: ch.topic for cid, ch in summary.channels.items()}
-        self.metadata = self._read_metadata()
-        self.timestamps_ns = self._read_timestamps(summary)
+        try:
+            self.metadata = self._read_metadata()
+            self.timestamps_ns = self._read_timestamps(summary)
+        except EpisodeFormatError:
+            raise
+        except (*DAMAGED_DATA_ERRORS, StopIteration) as error:
+            raise EpisodeFormatError(f"{self.path}: cannot read the metadata or the message "
+                                     f"index (corrupt): {error}") from error
         self._check_counts(summary)
 
     def _mcap(self) -> SeekingReader:
         if self._reader is None:
             try:
                 self._file = open(self.path, "rb")
-                self._reader = SeekingReader(self._file)
+                self._reader = SeekingReader(self._file, validate_crcs=True)
             except (OSError, McapError, ValueError) as error:
                 raise EpisodeFormatError(f"{self.path}: cannot open episode: {error}") from error
         return self._reader
@@ -400,14 +416,39 @@ class EpisodeReader:
     def __len__(self) -> int:
         return len(self.timestamps_ns)
 
+    def _messages(self, **selection) -> Iterator[tuple[Any, Any]]:
+        """(channel, message) of `SeekingReader.iter_messages(**selection)`; a damaged chunk is an
+        `EpisodeFormatError` naming the file."""
+        try:
+            for _, channel, message in self._mcap().iter_messages(**selection):
+                yield channel, message
+        except DAMAGED_DATA_ERRORS as error:
+            raise EpisodeFormatError(f"{self.path}: damaged data: {type(error).__name__}: "
+                                     f"{error}") from error
+
+    def verify(self) -> None:
+        """Read every chunk, checking its CRC and its decompression; a damaged one is an
+        `EpisodeFormatError` naming the file, the chunk's byte offset and its frames."""
+        for chunk_index in self._mcap().get_summary().chunk_indexes:
+            try:
+                self._file.seek(chunk_index.chunk_start_offset + 1 + 8)
+                breakup_chunk(Chunk.read(ReadDataStream(self._file)), validate_crc=True)
+            except DAMAGED_DATA_ERRORS as error:
+                first, last = np.searchsorted(self.timestamps_ns, [
+                    chunk_index.message_start_time, chunk_index.message_end_time])
+                raise EpisodeFormatError(
+                    f"{self.path}: damaged chunk at byte {chunk_index.chunk_start_offset} "
+                    f"(frames {first}-{max(first, last)}): {type(error).__name__}: {error}"
+                ) from error
+
     def frame(self, index: int) -> Frame:
         """Frame `index`, read through the chunk index (only the chunks holding it)."""
         if not -len(self) <= index < len(self):
             raise IndexError(f"{self.path}: frame {index} out of range (0..{len(self) - 1})")
         timestamp_ns = int(self.timestamps_ns[index])
         messages = {}
-        for _, channel, message in self._mcap().iter_messages(starting_at=timestamp_ns,
-                                                              ending_at=timestamp_ns):
+        for channel, message in self._messages(starting_at=timestamp_ns,
+                                                ending_at=timestamp_ns):
             messages[channel.topic] = message.data
         return self._decode(timestamp_ns, messages, index)
 
@@ -418,8 +459,8 @@ class EpisodeReader:
                              f"(0..{len(self) - 1})")
         first, last = int(self.timestamps_ns[start]), int(self.timestamps_ns[stop - 1])
         pending: dict[int, dict[str, bytes]] = {}
-        for _, channel, message in self._mcap().iter_messages(
-                starting_at=first, ending_at=last, log_time_order=False):
+        for channel, message in self._messages(starting_at=first, ending_at=last,
+                                                log_time_order=False):
             pending.setdefault(message.log_time, {})[channel.topic] = message.data
         return [self._decode(int(t), pending.get(int(t), {}), start + offset)
                 for offset, t in enumerate(self.timestamps_ns[start:stop])]
@@ -440,7 +481,7 @@ class EpisodeReader:
             topic for topic in self._topic_by_channel.values() if topic != TOPIC_CAMERA]
         pending: dict[str, bytes] = {}
         current_time = None
-        for _, channel, message in self._mcap().iter_messages(topics=topics, log_time_order=False):
+        for channel, message in self._messages(topics=topics, log_time_order=False):
             if current_time is not None and message.log_time != current_time:
                 yield current_time, pending
                 pending = {}

@@ -4,10 +4,13 @@ python -m roar_lab.detect EPISODES... --backend onnxruntime --model FILE.onnx --
 Replays episodes (files or folders) through a Detector built from a trained checkpoint or run
 folder (torch), or from a file of `python -m roar_lab.export` (`--model`: `.onnx` with
 `--backend onnxruntime`, `.pt2` with torch), writes `/ad/prob_of_failure` and `/ad/alarm` per frame next to copies of the inputs, and
-prints the per-step latency (median, p95) and the alarm counts. The alarm filter, the staleness
+prints the per-step latency (median, p95) and the alarm counts. Every episode is checked (chunk
+CRCs, decompression) before the replay: a damaged one stops the run, or with `--skip-damaged` is
+left out and listed at the end. The alarm filter, the staleness
 bounds and the score's discount are flags (defaults: AlarmConfig, StalenessConfig, DetectorConfig);
 the pre-processing always comes from the checkpoint's run (or the exported file). Exits 1 when the checkpoint cannot be
-read or when the detector refused every step (no frame was scored).
+read, when an episode is damaged (without `--skip-damaged`) or when the detector refused every
+step (no frame was scored); an `--out` that cannot be written is a usage error (exit 2).
 """
 
 from __future__ import annotations
@@ -15,12 +18,14 @@ from __future__ import annotations
 import argparse
 import logging
 import sys
-from pathlib import Path
 
+from roar_lab.argtypes import output_file
 from roar_lab.atomic import remove_stale_temporaries
+from roar_lab.data.integrity import (DamagedEpisodesError, add_skip_flag, report_skipped,
+                                     usable_episodes)
 from roar_lab.detect.detector import BACKENDS, Detector, DetectorConfig, StalenessConfig
 from roar_lab.detect.flags import add_flags, from_flags
-from roar_lab.detect.replay import replay_episodes
+from roar_lab.detect.replay import episode_files, replay_episodes
 from roar_lab.detect.scoring import AlarmConfig
 from roar_lab.engine.checkpoint import CheckpointMismatchError, UnreadableCheckpointError
 from roar_lab.export.exported import ExportedFileError
@@ -38,7 +43,8 @@ def make_parser() -> argparse.ArgumentParser:
                         help="what runs the model (default torch)")
     parser.add_argument("--model", help="an exported step file instead of --checkpoint "
                                         "(.onnx for onnxruntime, .pt2 for torch)")
-    parser.add_argument("--out", required=True, help="output MCAP file")
+    parser.add_argument("--out", required=True, type=output_file, help="output MCAP file")
+    add_skip_flag(parser)
     add_flags(parser, AlarmConfig, "alarm", "alarm filter: at least MIN_ABOVE of the last WINDOW "
                                             "scores above THRESHOLD")
     add_flags(parser, StalenessConfig, "staleness", "late inputs: largest age (s) of an input's "
@@ -62,19 +68,25 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("give either --checkpoint or --model")
     if args.backend == "onnxruntime" and args.model is None:
         parser.error("--backend onnxruntime runs an exported file: give --model FILE.onnx")
-    out = Path(args.out)
+    out = args.out
     for left in remove_stale_temporaries(out.parent, out.name):
         log.info(f"removed {left}, left by an interrupted run")
     config = detector_config(parser, args)
     try:
+        paths, damaged = usable_episodes(episode_files(args.episodes), args.skip_damaged)
         detector = Detector(args.model, config, args.backend) if args.model else \
             Detector.from_checkpoint(args.checkpoint, config)
-    except (UnreadableCheckpointError, CheckpointMismatchError, FileNotFoundError,
-            ExportedFileError) as error:
+    except (DamagedEpisodesError, UnreadableCheckpointError, CheckpointMismatchError,
+            FileNotFoundError, ExportedFileError) as error:
         log.error(error)
         return 1
-    report = replay_episodes(detector, args.episodes, out)
+    try:
+        report = replay_episodes(detector, paths, out)
+    except OSError as error:
+        log.error(f"cannot write {out}: {error}")
+        return 1
     print(report.summary())
+    report_skipped(damaged)
     if not report.frames:
         log.error(f"no episode frames in {', '.join(args.episodes)}")
         return 1

@@ -79,10 +79,9 @@ def episode_files(sources: Sequence[str | Path]) -> list[Path]:
     return [path for source in sources for path in list_episodes(source)]
 
 
-def replay_episodes(detector: Detector, sources: Sequence[str | Path], out_path: str | Path,
+def replay_episodes(detector: Detector, paths: Sequence[Path], out_path: str | Path,
                     ) -> ReplayReport:
-    """Replay every episode of `sources` through `detector`; write the outputs to `out_path`."""
-    paths = episode_files(sources)
+    """Replay the episode files `paths` through `detector`; write the outputs to `out_path`."""
     metadata = {"episodes": [str(path) for path in paths],
                 "config": dataclasses.asdict(detector.config),
                 "model": detector.model_name, "backend": detector.backend}
