@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import resource
 from pathlib import Path
+from typing import Callable
 
 from mcap.reader import make_reader
 
@@ -35,3 +37,11 @@ def truncate(path: Path, keep: float = 0.6) -> Path:
     data = path.read_bytes()
     path.write_bytes(data[:int(len(data) * keep)])
     return path
+
+
+def disk_full_at(size_bytes: int) -> Callable[[], None]:
+    """A `preexec_fn` under which no file of the child grows past `size_bytes`: its writes fail as
+    on a full disk (EFBIG instead of ENOSPC; Python ignores SIGXFSZ)."""
+    def limit() -> None:
+        resource.setrlimit(resource.RLIMIT_FSIZE, (size_bytes, size_bytes))
+    return limit

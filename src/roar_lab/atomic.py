@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import json
 import os
-from contextlib import contextmanager
+from contextlib import contextmanager, suppress
 from pathlib import Path
 from typing import IO, Iterator
 
@@ -39,7 +39,9 @@ class AtomicFile:
         return self.path
 
     def discard(self) -> None:
-        self.file.close()
+        """Remove the temporary; closing it may fail again (a full disk), it goes all the same."""
+        with suppress(OSError):
+            self.file.close()
         self.temporary.unlink(missing_ok=True)
 
 

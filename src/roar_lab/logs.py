@@ -14,7 +14,8 @@ import logging
 import os
 import sys
 
-PACKAGES = ("roar_lab", "data_tools")
+# "__main__": a command's own module, run as `python -m roar_lab.NAME`, logs under that name.
+PACKAGES = ("roar_lab", "data_tools", "__main__")
 
 
 class _CurrentStderr(logging.StreamHandler):

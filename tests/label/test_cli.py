@@ -4,6 +4,7 @@ import sys
 import pytest
 
 from data_tools.convert.__main__ import main as convert_main
+from damaged import disk_full_at, flip_byte
 from rawlogs import BagPlan, write_bag
 from roar_lab.data.episode import EpisodeReader, list_episodes
 from roar_lab.label.__main__ import main as label_main
@@ -32,14 +33,51 @@ def test_label_cli_relabels_in_place_with_overrides(tmp_path):
     assert [frame.jpeg for frame in after.frames()] == jpegs
 
 
-def test_label_cli_reports_bad_files_and_goes_on(tmp_path):
+def test_label_cli_stops_on_damaged_files_or_skips_them_when_asked(tmp_path):
     bag = write_bag(tmp_path / "run.bag", BagPlan(duration_s=3))
     convert_main(["--format", "rosbag1", "--workers", "1", "--out", str(tmp_path / "ep"), str(bag)])
+    (good,) = list_episodes(tmp_path / "ep")
     (tmp_path / "ep" / "broken.mcap").write_bytes(b"\x89MCAP0\r\n broken")
+    flipped = tmp_path / "ep" / "flipped.mcap"
+    flipped.write_bytes(good.read_bytes())
+    flip_byte(flipped)
+    label = [sys.executable, "-m", "roar_lab.label", str(tmp_path / "ep"), "--lidar-median-m", "0.1"]
+    stamp = good.stat().st_mtime_ns
+    result = subprocess.run(label, capture_output=True, text=True)
+    assert result.returncode == 1 and "episodes labelled" not in result.stdout
+    assert "2 damaged episode(s), nothing done (--skip-damaged goes on without them)" in result.stderr
+    assert "broken.mcap" in result.stderr and f"{flipped}: damaged chunk" in result.stderr
+    assert good.stat().st_mtime_ns == stamp
+    result = subprocess.run(label + ["--skip-damaged"], capture_output=True, text=True)
+    assert result.returncode == 0 and "episodes labelled: 1" in result.stdout
+    assert "skipped 2 damaged episode(s)" in result.stderr and "flipped.mcap" in result.stderr
+    assert good.stat().st_mtime_ns != stamp
+
+
+def test_label_cli_removes_the_temporaries_of_killed_runs(tmp_path):
+    bag = write_bag(tmp_path / "run.bag", BagPlan(duration_s=3))
+    convert_main(["--format", "rosbag1", "--workers", "1", "--out", str(tmp_path / "ep"), str(bag)])
+    (path,) = list_episodes(tmp_path / "ep")
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    stale = path.with_name(f".{path.name}.{dead.pid}.tmp")
+    stale.write_bytes(b"half an episode")
     result = subprocess.run([sys.executable, "-m", "roar_lab.label", str(tmp_path / "ep")],
-                            capture_output=True, text=True)
-    assert result.returncode == 1
-    assert "broken.mcap" in result.stderr and "episodes labelled: 1" in result.stdout
+                            capture_output=True, text=True, check=True)
+    assert not stale.exists() and f"removed {stale}, left by an interrupted run" in result.stderr
+
+
+def test_label_cli_on_a_full_disk_fails_and_leaves_no_temporary(tmp_path):
+    bag = write_bag(tmp_path / "run.bag", BagPlan(duration_s=3))
+    convert_main(["--format", "rosbag1", "--workers", "1", "--out", str(tmp_path / "ep"), str(bag)])
+    (path,) = list_episodes(tmp_path / "ep")
+    content = path.read_bytes()
+    result = subprocess.run([sys.executable, "-m", "roar_lab.label", str(tmp_path / "ep"),
+                             "--workers", "1", "--lidar-median-m", "0.1"],
+                            capture_output=True, text=True, timeout=120,
+                            preexec_fn=disk_full_at(len(content) // 2))
+    assert result.returncode == 1 and f"FAILED {path}" in result.stderr
+    assert path.read_bytes() == content and not list(path.parent.glob(".*.tmp"))
 
 
 def test_relabelling_with_unchanged_labels_leaves_the_file_alone(tmp_path):

@@ -92,10 +92,11 @@ class EpisodeFormatError(ValueError):
     """An episode file that is missing, corrupt or not in this format; the message names it."""
 
 
-# What reading a damaged chunk raises: a CRC mismatch (a ValueError), data that does not
-# decompress (zstd; lz4 raises RuntimeError), records cut short.
+# What reading a damaged file raises: a CRC mismatch (a ValueError), data that does not
+# decompress (zstd; lz4 raises RuntimeError), records cut short, a file too short to seek in, a
+# bad disk sector (OSError).
 DAMAGED_DATA_ERRORS = (McapError, ValueError, EOFError, struct.error, zstandard.ZstdError,
-                       RuntimeError)
+                       RuntimeError, OSError)
 
 
 @dataclass
@@ -196,6 +197,14 @@ class McapFileWriter:
                  library: str, compression: str = "zstd", chunk_size: int = 256 * 1024):
         self.path = Path(path)
         self._output = AtomicFile(self.path)
+        try:
+            self._start(protobuf, json_schemas, library, compression, chunk_size)
+        except BaseException:
+            self._output.discard()
+            raise
+
+    def _start(self, protobuf: dict[str, type], json_schemas: dict[str, dict], library: str,
+               compression: str, chunk_size: int) -> None:
         self._writer = Writer(self._output.file, chunk_size=chunk_size,
                               compression=CompressionType[compression.upper()])
         self._writer.start(profile="", library=library)

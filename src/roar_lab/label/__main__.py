@@ -1,4 +1,9 @@
-"""python -m roar_lab.label EPISODES... : relabel occlusion of episodes in place."""
+"""python -m roar_lab.label EPISODES... : relabel occlusion of episodes in place.
+
+Every episode is checked first (chunk CRCs, decompression): a damaged one stops the run before any
+file is relabelled, or with --skip-damaged is left alone and listed at the end. The temporaries
+that killed runs left beside the episodes are removed.
+"""
 
 from __future__ import annotations
 
@@ -8,8 +13,11 @@ import sys
 from pathlib import Path
 
 from roar_lab.argtypes import positive_int
+from roar_lab.atomic import remove_stale_temporaries
 from roar_lab.batch import run_batch
 from roar_lab.data.episode import list_episodes
+from roar_lab.data.integrity import (DamagedEpisodesError, add_skip_flag, report_skipped,
+                                     usable_episodes)
 from roar_lab.label.labeller import (EpisodeLabeller, OcclusionCounts, add_threshold_arguments,
                                      thresholds_from_args)
 from roar_lab.label.overrides import override_problems, overrides_from_args
@@ -24,6 +32,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--overrides", type=Path, default=None,
                         help="CSV of manual overrides: episode,start_frame,end_frame,sensor,value")
     parser.add_argument("--workers", type=positive_int, default=2, help="processes (default 2)")
+    add_skip_flag(parser)
     add_threshold_arguments(parser)
     add_logging_flags(parser)
     args = parser.parse_args(argv)
@@ -39,6 +48,14 @@ def main(argv: list[str] | None = None) -> int:
     if not paths:
         log.error(f"no episodes (*.mcap) under {', '.join(map(str, args.episodes))}")
         return 1
+    for folder in sorted({path.parent for path in paths}):
+        for left in remove_stale_temporaries(folder, "*.mcap"):
+            log.info(f"removed {left}, left by an interrupted run")
+    try:
+        paths, damaged = usable_episodes(paths, args.skip_damaged)
+    except DamagedEpisodesError as error:
+        log.error(error)
+        return 1
     labeller = EpisodeLabeller(thresholds_from_args(args), overrides,
                                str(args.overrides) if args.overrides else None)
     outcome = run_batch(labeller, paths, workers=args.workers, description="labelling")
@@ -49,6 +66,7 @@ def main(argv: list[str] | None = None) -> int:
     frames = {Path(path).stem: counts.frames for path, counts in outcome.results}
     for problem in override_problems(overrides, frames, args.overrides):
         log.warning(problem)
+    report_skipped(damaged)
     for path, error in outcome.errors:
         log.error(f"FAILED {path}: {error}")
     return 1 if outcome.errors else 0
