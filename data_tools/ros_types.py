@@ -1,4 +1,6 @@
-"""The TerraSentia ROS 1 topics and message types, shared by the bag converter and the simulator."""
+"""ROS message types: the TerraSentia topics and custom types, the ROS 2 distributions a bag
+without message definitions is read with, and the types each converter key accepts. Shared by the
+bag converters and the simulator."""
 
 from __future__ import annotations
 
@@ -27,9 +29,27 @@ TOPIC_MSGTYPES = {
     "nav_mode": TERRABOT_MSGTYPE,
 }
 
+COMPRESSED_IMAGE_MSGTYPE = "sensor_msgs/msg/CompressedImage"
+RAW_IMAGE_MSGTYPE = "sensor_msgs/msg/Image"
+LASER_SCAN_MSGTYPE = "sensor_msgs/msg/LaserScan"
+POSE_ARRAY_MSGTYPE = "geometry_msgs/msg/PoseArray"
+PATH_MSGTYPE = "nav_msgs/msg/Path"
+BOOL_MSGTYPE = "std_msgs/msg/Bool"
+INTEGER_MSGTYPES = tuple(f"std_msgs/msg/{name}" for name in (
+    "Int8", "Int16", "Int32", "Int64", "UInt8", "UInt16", "UInt32", "UInt64", "Byte", "Char"))
+
+ROS2_DISTROS = {"humble": Stores.ROS2_HUMBLE, "jazzy": Stores.ROS2_JAZZY}
+
 
 def terrasentia_typestore():
     """A ROS 1 Noetic typestore with the custom ``fpn_msgs/Terrabot`` registered."""
     typestore = get_typestore(Stores.ROS1_NOETIC)
+    typestore.register(get_types_from_msg(TERRABOT_DEFINITION, TERRABOT_MSGTYPE))
+    return typestore
+
+
+def ros2_typestore(distro: str):
+    """The types of a ROS 2 distribution (a key of ROS2_DISTROS), with ``fpn_msgs/Terrabot``."""
+    typestore = get_typestore(ROS2_DISTROS[distro])
     typestore.register(get_types_from_msg(TERRABOT_DEFINITION, TERRABOT_MSGTYPE))
     return typestore

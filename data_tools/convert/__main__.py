@@ -1,7 +1,8 @@
-"""python -m data_tools.convert --format {rosbag1,paad} --out DIR INPUTS... : raw logs -> episodes.
+"""python -m data_tools.convert --format {rosbag1,rosbag2,paad} --out DIR INPUTS... : raw logs ->
+episodes.
 
-Each input (a bag, a PAAD CSV, or a folder searched for them) becomes one or more labelled MCAP
-episodes in DIR, named after the input's path below the inputs' common folder; an input's episodes
+Each input (a ROS 1 bag, a ROS 2 bag folder or bare .mcap, a PAAD CSV, or a folder searched for
+them) becomes one or more labelled MCAP episodes in DIR, named after the input's path below the inputs' common folder; an input's episodes
 appear together or not at all. Inputs converted before with the same settings are skipped unless
 --overwrite. An input that fails, or yields no episode, is reported at the end and does not stop
 the others (the exit status is then 1). docs/raw_logs.md lists what each kind of bad input gets.
@@ -14,12 +15,14 @@ import logging
 import sys
 from pathlib import Path
 
+from data_tools.convert import rosbag1, rosbag2
+from data_tools.convert.bag import BagConverter
 from data_tools.convert.common import ConvertSettings, SourceReport
 from data_tools.convert.paad import PaadConverter
+from data_tools.convert.profile import RobotProfile, load_profile
 from data_tools.convert.publish import (SourceJob, episode_prefixes, name_clashes,
                                         remove_stale_staging)
-from data_tools.convert.rosbag1 import BagConverter
-from data_tools.ros_types import DEFAULT_TOPICS
+from data_tools.ros_types import DEFAULT_TOPICS, ROS2_DISTROS
 from roar_lab.argtypes import non_negative_float, positive_float, positive_int
 from roar_lab.atomic import remove_stale_temporaries
 from roar_lab.batch import run_batch
@@ -28,7 +31,15 @@ from roar_lab.label.overrides import override_problems, overrides_from_args
 from roar_lab.logs import add_logging_flags, configure_from_args
 
 log = logging.getLogger(__name__)
-CONVERTERS = {"rosbag1": (BagConverter, "*.bag"), "paad": (PaadConverter, "labeled_data_*.csv")}
+PAAD_PATTERN = "labeled_data_*.csv"
+# format -> (the converter for settings, the inputs found from the paths given, what is searched)
+FORMATS = {
+    "rosbag1": (lambda settings: BagConverter(settings, "rosbag1"),
+                lambda paths: find_files(paths, rosbag1.PATTERN), rosbag1.PATTERN),
+    "rosbag2": (lambda settings: BagConverter(settings, "rosbag2"), rosbag2.find_bags,
+                rosbag2.DESCRIPTION),
+    "paad": (PaadConverter, lambda paths: find_files(paths, PAAD_PATTERN), PAAD_PATTERN),
+}
 
 
 def parse_topics(text: str) -> dict[str, str]:
@@ -42,26 +53,48 @@ def parse_topics(text: str) -> dict[str, str]:
     return topics
 
 
+def jpeg_quality(text: str) -> int:
+    value = positive_int(text)
+    if value > 100:
+        raise argparse.ArgumentTypeError(f"must be 1..100, got {text!r}")
+    return value
+
+
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    built_in = RobotProfile()
     parser = argparse.ArgumentParser(prog="python -m data_tools.convert", description=__doc__)
     parser.add_argument("inputs", nargs="+", type=Path, help="raw logs or folders of them")
-    parser.add_argument("--format", required=True, choices=sorted(CONVERTERS))
+    parser.add_argument("--format", required=True, choices=sorted(FORMATS))
     parser.add_argument("--out", required=True, type=Path, help="folder for the episodes")
     parser.add_argument("--split", default=None,
                         help="split recorded in each episode (default: from the log's sidecar "
                              "or the PAAD CSV's name)")
     parser.add_argument("--overwrite", action="store_true", help="convert finished inputs again")
-    parser.add_argument("--topics", type=parse_topics, default={},
-                        help="topic map, e.g. image=/cam/compressed,scan=/scan (rosbag1)")
+    parser.add_argument("--robot-profile", type=Path, default=None,
+                        help="YAML robot profile: topics, autonomy rule, frame rate, sensor "
+                             "conventions and frames (default: TerraSentia); the flags below "
+                             "override it")
+    parser.add_argument("--topics", type=parse_topics, default=None,
+                        help="topic map, e.g. image=/cam/compressed,scan=/scan (bags)")
+    parser.add_argument("--autonomous-value", type=int, default=None,
+                        help="value of an integer std_msgs autonomy topic that means autonomous")
+    parser.add_argument("--ros-distro", choices=sorted(ROS2_DISTROS), default=None,
+                        help=f"types for a ROS 2 bag without message definitions (default "
+                             f"{built_in.ros_distro})")
+    parser.add_argument("--jpeg-quality", type=jpeg_quality, default=None,
+                        help=f"quality of images encoded to JPEG (default "
+                             f"{built_in.jpeg_quality})")
     parser.add_argument("--images", type=Path, default=None,
                         help="PAAD image folder (default: the one images* folder beside the CSV)")
-    parser.add_argument("--rate-hz", type=positive_float, default=3.0,
-                        help="frame rate (default 3)")
-    parser.add_argument("--staleness-s", type=non_negative_float, default=0.5,
-                        help="drop a frame whose inputs are older than this (default 0.5 s)")
+    parser.add_argument("--rate-hz", type=positive_float, default=None,
+                        help=f"frame rate (default {built_in.rate_hz:g})")
+    parser.add_argument("--staleness-s", type=non_negative_float, default=None,
+                        help=f"drop a frame whose inputs are older than this (default "
+                             f"{built_in.staleness_s:g} s)")
     parser.add_argument("--horizon", type=positive_int, default=10,
                         help="failure horizon T (default 10)")
-    parser.add_argument("--robot", default="terrasentia", help="robot name for the metadata")
+    parser.add_argument("--robot", default=None,
+                        help=f"robot name for the metadata (default {built_in.robot})")
     parser.add_argument("--compression", default="zstd", choices=["zstd", "lz4", "none"])
     parser.add_argument("--overrides", type=Path, default=None, help="manual occlusion overrides")
     parser.add_argument("--workers", type=positive_int, default=2, help="processes (default 2)")
@@ -69,10 +102,24 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     add_logging_flags(parser)
     args = parser.parse_args(argv)
     args.override_rows = overrides_from_args(parser, args.overrides)
+    args.profile = profile_from_args(parser, args)
     return args
 
 
-def find_inputs(inputs: list[Path], pattern: str) -> list[Path]:
+def profile_from_args(parser: argparse.ArgumentParser, args: argparse.Namespace) -> RobotProfile:
+    """The robot profile file (or TerraSentia's) with the flags given applied; a usage error
+    naming the file and field when it is malformed."""
+    try:
+        profile = load_profile(args.robot_profile) if args.robot_profile else RobotProfile()
+        return profile.with_changes(
+            robot=args.robot, topics=args.topics, autonomous_value=args.autonomous_value,
+            rate_hz=args.rate_hz, staleness_s=args.staleness_s, ros_distro=args.ros_distro,
+            jpeg_quality=args.jpeg_quality)
+    except ValueError as error:
+        parser.error(str(error))
+
+
+def find_files(inputs: list[Path], pattern: str) -> list[Path]:
     """The files named and those matching `pattern` in the folders, each file once."""
     found: dict[Path, Path] = {}
     for path in inputs:
@@ -103,24 +150,23 @@ def print_summary(results: list[tuple[Path, SourceReport]], errors: list[tuple[P
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     configure_from_args(args)
-    converter_class, pattern = CONVERTERS[args.format]
+    make_converter, find_inputs, searched = FORMATS[args.format]
     settings = ConvertSettings(
-        out_dir=args.out, split=args.split, overwrite=args.overwrite, rate_hz=args.rate_hz,
-        staleness_s=args.staleness_s, horizon=args.horizon, robot=args.robot, topics=args.topics,
-        images_dir=args.images, compression=args.compression,
+        out_dir=args.out, split=args.split, overwrite=args.overwrite, horizon=args.horizon,
+        profile=args.profile, images_dir=args.images, compression=args.compression,
         thresholds=thresholds_from_args(args),
         overrides=args.override_rows,
         overrides_file=str(args.overrides) if args.overrides else None)
     args.out.mkdir(parents=True, exist_ok=True)
     for left in remove_stale_temporaries(args.out) + remove_stale_staging(args.out):
         log.info(f"removed {left.name}, left by an interrupted run")
-    sources = find_inputs(args.inputs, pattern)
+    sources = find_inputs(args.inputs)
     if not sources:
-        log.error(f"no inputs matching {pattern} in {', '.join(map(str, args.inputs))}")
+        log.error(f"no inputs matching {searched} in {', '.join(map(str, args.inputs))}")
         return 1
     prefixes = episode_prefixes(sources)
     clashes = name_clashes(prefixes)
-    job = SourceJob(converter_class(settings), settings, prefixes)
+    job = SourceJob(make_converter(settings), settings, prefixes)
     outcome = run_batch(job, [source for source in sources if source not in clashes],
                         workers=args.workers, description=f"converting {args.format}")
     outcome.errors.extend(clashes.items())

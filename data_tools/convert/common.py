@@ -1,4 +1,4 @@
-"""What both converters share: settings, checks of each frame's data, failure labels, draft
+"""What the converters share: settings, checks of each frame's data, failure labels, draft
 episodes, labelling and writing, ground-truth sidecars."""
 
 from __future__ import annotations
@@ -14,8 +14,9 @@ from typing import Any
 import cv2
 import numpy as np
 
-from roar_lab.data.episode import (EpisodeMetadata, EpisodeWriter, Frame, TRUTH_FIELDS,
-                                   TRUTH_TEXT_FIELDS,
+from data_tools.convert.profile import RobotProfile
+from roar_lab.data.episode import (EpisodeMetadata, EpisodeWriter, Frame, FrameTransform,
+                                   TRUTH_FIELDS, TRUTH_TEXT_FIELDS,
                                    LIDAR_END_ANGLE_RAD, LIDAR_START_ANGLE_RAD)
 from roar_lab.label.labeller import label_sequence
 from roar_lab.label.overrides import Override
@@ -27,6 +28,10 @@ WARNINGS_KEPT_PER_KIND = 5  # per input; the rest are counted
 JPEG_START, JPEG_END = b"\xff\xd8", b"\xff\xd9"
 
 
+class InputError(ValueError):
+    """A problem that makes a whole input unusable (not just one of its messages)."""
+
+
 @dataclass
 class ConvertSettings:
     """Everything a converter needs besides the input path (recorded in each episode)."""
@@ -34,16 +39,21 @@ class ConvertSettings:
     out_dir: Path
     split: str | None = None
     overwrite: bool = False
-    rate_hz: float = 3.0  # logging rate of the dataset (PAAD reference)
-    staleness_s: float = 0.5
     horizon: int = 10  # T of the paper
-    robot: str = "terrasentia"
-    topics: dict[str, str] = field(default_factory=dict)
+    profile: RobotProfile = field(default_factory=RobotProfile)
     images_dir: Path | None = None
     compression: str = "zstd"
     thresholds: OcclusionThresholds = field(default_factory=OcclusionThresholds)
     overrides: list[Override] = field(default_factory=list)
     overrides_file: str | None = None
+
+    @property
+    def rate_hz(self) -> float:
+        return self.profile.rate_hz
+
+    @property
+    def robot(self) -> str:
+        return self.profile.robot
 
     def recorded(self, converter: str) -> dict[str, Any]:
         """The settings as written into the episode metadata."""
@@ -53,14 +63,17 @@ class ConvertSettings:
         """Every setting that changes what an input converts to (kept in its done-marker)."""
         overrides = hashlib.sha1(json.dumps([asdict(o) for o in self.overrides]).encode())
         return {**self._reading(), "split": self.split, "horizon": self.horizon,
-                "robot": self.robot, "thresholds": self.thresholds.as_dict(),
-                "overrides": overrides.hexdigest()[:12]}
+                "thresholds": self.thresholds.as_dict(), "overrides": overrides.hexdigest()[:12]}
 
     def _reading(self) -> dict[str, Any]:
         """How the raw log is read into frames."""
-        return {"rate_hz": self.rate_hz, "staleness_s": self.staleness_s, "topics": self.topics,
-                "compression": self.compression,
+        return {**self.profile.recorded(), "compression": self.compression,
                 "images_dir": str(self.images_dir.resolve()) if self.images_dir else None}
+
+    def transforms(self) -> list[FrameTransform]:
+        """The static transforms of the sensor frames, from base_link."""
+        return [FrameTransform("base_link", name, frame.translation_m, frame.quaternion_xyzw())
+                for name, frame in self.profile.frames.items()]
 
 
 @dataclass
@@ -168,7 +181,8 @@ def write_draft(draft: DraftEpisode, settings: ConvertSettings, converter: str,
                                converter=settings.recorded(converter),
                                ends_in_failure=draft.ends_in_failure, extra=draft.extra)
     path = folder / f"{draft.name}.mcap"
-    with EpisodeWriter(path, metadata, compression=settings.compression) as writer:
+    with EpisodeWriter(path, metadata, compression=settings.compression,
+                       transforms=settings.transforms()) as writer:
         for draft_frame, label in zip(draft.frames, labels):
             writer.add_frame(Frame(**vars(draft_frame), occlusion=label))
     return path

@@ -34,12 +34,17 @@ class EpisodeNameCollision(ValueError):
     """Two inputs would write episodes of the same name."""
 
 
+def source_stem(source: Path) -> str:
+    """An input's name without its suffix; a folder input (a rosbag2 bag) keeps its whole name."""
+    return source.name if source.is_dir() else source.stem
+
+
 def episode_prefixes(sources: list[Path]) -> dict[Path, str]:
     """Each input's episode-name prefix: its stem, or where inputs share a stem, its path
     relative to their common folder, without the suffix, folders joined by NAME_SEPARATOR."""
     by_stem: dict[str, list[Path]] = {}
     for source in sources:
-        by_stem.setdefault(source.stem, []).append(source)
+        by_stem.setdefault(source_stem(source), []).append(source)
     prefixes = {}
     for stem, group in by_stem.items():
         if len(group) == 1:
@@ -48,7 +53,9 @@ def episode_prefixes(sources: list[Path]) -> dict[Path, str]:
         resolved = [source.resolve() for source in group]
         root = Path(os.path.commonpath([path.parent for path in resolved]))
         for source, path in zip(group, resolved):
-            prefixes[source] = NAME_SEPARATOR.join(path.relative_to(root).with_suffix("").parts)
+            relative = path.relative_to(root)
+            prefixes[source] = NAME_SEPARATOR.join(
+                (*relative.parent.parts, source_stem(source)))
     return prefixes
 
 
@@ -79,12 +86,16 @@ def _key(source: Path) -> str:
 
 
 def manifest_path(source: Path, out_dir: Path) -> Path:
-    return out_dir / ".manifests" / f"{source.stem}-{_key(source)}.json"
+    return out_dir / ".manifests" / f"{source_stem(source)}-{_key(source)}.json"
 
 
 def _fingerprint(source: Path) -> dict[str, Any]:
-    stat = source.stat()
-    return {"source": str(source.resolve()), "size": stat.st_size, "mtime_ns": stat.st_mtime_ns}
+    """Size and modification time of the input (of the files in it, for a folder)."""
+    files = sorted(path for path in source.rglob("*") if path.is_file()) \
+        if source.is_dir() else [source]
+    stats = [path.stat() for path in files]
+    return {"source": str(source.resolve()), "size": sum(stat.st_size for stat in stats),
+            "mtime_ns": max((stat.st_mtime_ns for stat in stats), default=0)}
 
 
 def _read_manifest(source: Path, out_dir: Path) -> dict[str, Any] | None:

@@ -96,10 +96,10 @@ def test_a_csv_that_fails_part_way_leaves_none_of_its_episodes(tiny_paad, tmp_pa
 
 def test_a_bag_that_fails_after_its_first_episode_leaves_none(tiny_bags, tmp_path, monkeypatch,
                                                                capsys):
-    import data_tools.convert.rosbag1 as rosbag1
+    import data_tools.convert.bag as bag
 
     written = []
-    real_write = rosbag1.write_draft
+    real_write = bag.write_draft
 
     def fail_on_second(draft, settings, converter, folder):
         if written:
@@ -107,7 +107,7 @@ def test_a_bag_that_fails_after_its_first_episode_leaves_none(tiny_bags, tmp_pat
         written.append(real_write(draft, settings, converter, folder))
         return written[-1]
 
-    monkeypatch.setattr(rosbag1, "write_draft", fail_on_second)
+    monkeypatch.setattr(bag, "write_draft", fail_on_second)
     assert convert("rosbag1", "--out", tmp_path / "ep", tiny_bags / TEST_BAG) == 1
     assert "disk full" in capsys.readouterr().err
     assert written and not written[0].exists()  # it was written, to staging, and thrown away

@@ -17,6 +17,7 @@ from typing import Any, Callable, Iterator
 
 import numpy as np
 from foxglove_schemas_protobuf.CompressedImage_pb2 import CompressedImage
+from foxglove_schemas_protobuf.FrameTransforms_pb2 import FrameTransforms
 from foxglove_schemas_protobuf.LaserScan_pb2 import LaserScan
 from foxglove_schemas_protobuf.PosesInFrame_pb2 import PosesInFrame
 import zstandard
@@ -39,6 +40,7 @@ TOPIC_PATH = "/planner/path"
 TOPIC_FAILURE = "/labels/failure"
 TOPIC_OCCLUSION = "/labels/occlusion"
 TOPIC_TRUTH = "/truth"
+TOPIC_TRANSFORMS = "/tf"  # the sensor frames' static transforms, repeated with every frame
 REQUIRED_TOPICS = (TOPIC_CAMERA, TOPIC_LIDAR, TOPIC_PATH, TOPIC_FAILURE, TOPIC_OCCLUSION)
 
 # Hokuyo UST-10LX: 270 degrees in 0.25 degree steps, centre beam (540) straight ahead (PAAD data).
@@ -128,6 +130,16 @@ class Frame:
     truth: dict[str, Any] | None = None
 
 
+@dataclass(frozen=True)
+class FrameTransform:
+    """The pose of frame `child` in frame `parent`: translation (m), rotation quaternion."""
+
+    parent: str
+    child: str
+    translation_m: tuple[float, float, float]
+    rotation_xyzw: tuple[float, float, float, float]
+
+
 @dataclass
 class EpisodeMetadata:
     """The `episode` metadata record. Structured fields are stored as JSON strings."""
@@ -181,7 +193,8 @@ def _encode_json(payload: dict[str, Any]) -> bytes:
     return json.dumps(payload, separators=(",", ":")).encode()
 
 
-EPISODE_PROTOBUF = {TOPIC_CAMERA: CompressedImage, TOPIC_LIDAR: LaserScan, TOPIC_PATH: PosesInFrame}
+EPISODE_PROTOBUF = {TOPIC_CAMERA: CompressedImage, TOPIC_LIDAR: LaserScan, TOPIC_PATH: PosesInFrame,
+                    TOPIC_TRANSFORMS: FrameTransforms}
 EPISODE_JSON = {TOPIC_FAILURE: FAILURE_SCHEMA, TOPIC_OCCLUSION: OCCLUSION_SCHEMA,
                 TOPIC_TRUTH: TRUTH_SCHEMA}
 
@@ -244,12 +257,17 @@ class McapFileWriter:
 
 
 class EpisodeWriter(McapFileWriter):
-    """Writes one episode to a temporary file and renames it into place on `close()`."""
+    """Writes one episode to a temporary file and renames it into place on `close()`.
+
+    With `transforms`, every frame also carries them on TOPIC_TRANSFORMS (Foxglove's 3D panel
+    then places the scan and the path together from any point of the episode).
+    """
 
     def __init__(self, path: str | Path, metadata: EpisodeMetadata, compression: str = "zstd",
-                 chunk_size: int = 256 * 1024):
+                 chunk_size: int = 256 * 1024, transforms: list[FrameTransform] = ()):
         super().__init__(path, EPISODE_PROTOBUF, EPISODE_JSON, "roar_lab", compression, chunk_size)
         self.metadata = metadata
+        self.transforms = list(transforms)
         self._frame_count = 0
         self._last_timestamp_ns = -1
 
@@ -260,7 +278,10 @@ class EpisodeWriter(McapFileWriter):
         if len(frame.failure) != self.metadata.horizon:
             raise ValueError(f"{self.path}: frame {self._frame_count} has {len(frame.failure)} "
                              f"failure labels, the episode horizon is {self.metadata.horizon}")
-        for topic, payload in self._encode(frame).items():
+        payloads = self._encode(frame)
+        if self.transforms:
+            payloads[TOPIC_TRANSFORMS] = encode_transforms(self.transforms, frame.timestamp_ns)
+        for topic, payload in payloads.items():
             self.add_message(topic, frame.timestamp_ns, payload, sequence=self._frame_count)
         self._frame_count += 1
         self._last_timestamp_ns = frame.timestamp_ns
@@ -304,6 +325,19 @@ class EpisodeWriter(McapFileWriter):
         """Finish the file, flush it to disk and rename it to its final name."""
         self.metadata.frame_count = self._frame_count
         return self.finish(METADATA_NAME, self.metadata.to_record())
+
+
+def encode_transforms(transforms: list[FrameTransform], timestamp_ns: int) -> bytes:
+    message = FrameTransforms()
+    seconds, nanos = divmod(timestamp_ns, 1_000_000_000)
+    for transform in transforms:
+        item = message.transforms.add(parent_frame_id=transform.parent,
+                                      child_frame_id=transform.child)
+        item.timestamp.seconds, item.timestamp.nanos = seconds, nanos
+        item.translation.x, item.translation.y, item.translation.z = transform.translation_m
+        (item.rotation.x, item.rotation.y, item.rotation.z,
+         item.rotation.w) = transform.rotation_xyzw
+    return message.SerializeToString()
 
 
 def encode_occlusion(label: OcclusionLabel) -> bytes:
