@@ -22,6 +22,8 @@ DEFAULT_TOPICS = {
     "plan": "/terrasentia/mpc_node/mpc_pred_vals",
     "nav_mode": "/terrasentia/nav_mode",
 }
+# image_transport's base topic of the camera: raw images, as the ROS 2 simulator writes them
+SIMULATED_RAW_IMAGE_TOPIC = "/terrasentia/usb_cam_node/rotated"
 TOPIC_MSGTYPES = {
     "image": "sensor_msgs/msg/CompressedImage",
     "scan": "sensor_msgs/msg/LaserScan",

@@ -18,12 +18,13 @@ import cv2
 import numpy as np
 from tqdm import tqdm
 
-from . import output, paad_writer, rosbag1_writer
+from . import output, paad_writer, rosbag1_writer, rosbag2_writer
 from .presets import HORIZON, LOG_RATE_HZ, Preset, get_preset
 from .session import SPLIT_CODES, LogSimulation, LogSpec
 
 SIMULATOR_VERSION = "3"
-FORMATS = ("rosbag1", "paad")
+FORMATS = ("rosbag1", "rosbag2", "paad")
+IMAGE_KINDS = rosbag2_writer.IMAGE_KINDS  # ROS 2 bags: JPEG CompressedImage or raw rgb8 Image
 
 
 class OutputConflict(RuntimeError):
@@ -41,27 +42,32 @@ def plan_logs(preset: Preset, seed: int) -> list[LogSpec]:
     return specs
 
 
-def settings(preset: Preset, seed: int, fmt: str) -> dict:
-    return {"generator": "data_tools.simulate", "version": SIMULATOR_VERSION,
-            "preset": preset.name, "seed": seed, "format": fmt}
+def settings(preset: Preset, seed: int, fmt: str, images: str) -> dict:
+    recorded = {"generator": "data_tools.simulate", "version": SIMULATOR_VERSION,
+                "preset": preset.name, "seed": seed, "format": fmt}
+    return {**recorded, "images": images} if fmt == "rosbag2" else recorded
 
 
 def generate(preset_name: str, seed: int, fmt: str, out: Path, overwrite: bool = False,
-             jobs: int | None = None, progress: bool = True) -> dict:
-    """Write the preset's logs under ``out``; return the manifest."""
+             jobs: int | None = None, progress: bool = True, images: str = "compressed") -> dict:
+    """Write the preset's logs under ``out``; return the manifest. `images` (IMAGE_KINDS) is
+    for ROS 2 bags; the other formats hold JPEG files."""
     if fmt not in FORMATS:
         raise ValueError(f"unknown format {fmt!r}; choose from {', '.join(FORMATS)}")
+    if images not in IMAGE_KINDS or (images != "compressed" and fmt != "rosbag2"):
+        raise ValueError(f"images {images!r}: raw images are written in ROS 2 bags only; "
+                         f"choose from {', '.join(IMAGE_KINDS)} with --format rosbag2")
     preset = get_preset(preset_name)
     out.mkdir(parents=True, exist_ok=True)
     output.remove_temporaries(out)
-    manifest = _start_manifest(out, settings(preset, seed, fmt), overwrite)
+    manifest = _start_manifest(out, settings(preset, seed, fmt, images), overwrite)
     specs = plan_logs(preset, seed)
     jobs = max(1, min(jobs or os.cpu_count() or 1, len(specs)))
     bar = tqdm(total=preset.frames, unit="frame", desc=f"simulate {preset.name}",
                disable=not progress)
     try:
-        if fmt == "rosbag1":
-            _generate_bags(preset, specs, out, manifest, jobs, bar)
+        if fmt in ("rosbag1", "rosbag2"):
+            _generate_bags(preset, specs, out, manifest, jobs, bar, fmt, images)
         else:
             _generate_paad(preset, specs, out, manifest, jobs, bar)
     finally:
@@ -108,17 +114,22 @@ def _log_meta(spec: LogSpec, preset: Preset) -> dict:
 
 
 def _bag_job(args) -> tuple[str, dict]:
-    spec, folder, meta = args
+    spec, folder, meta, fmt, images = args
     rng = np.random.default_rng([spec.seed, SPLIT_CODES[spec.split], spec.field, spec.row, 11])
     steps = LogSimulation(spec).steps(render_manual=True)
-    summary = rosbag1_writer.write_log(folder, spec.name, meta, steps, rng)
+    if fmt == "rosbag1":
+        summary = rosbag1_writer.write_log(folder, spec.name, meta, steps, rng)
+        bag = f"{spec.name}.bag"
+    else:
+        summary = rosbag2_writer.write_log(folder, spec.name, meta, steps, rng, images)
+        bag = spec.name
     summary["split"] = spec.split
-    summary["files"] = [f"{spec.split}/{spec.name}{ext}"
-                        for ext in (".bag", ".meta.json", ".truth.csv")]
+    summary["files"] = [f"{spec.split}/{name}"
+                        for name in (bag, f"{spec.name}.meta.json", f"{spec.name}.truth.csv")]
     return spec.name, summary
 
 
-def _generate_bags(preset, specs, out, manifest, jobs, bar) -> None:
+def _generate_bags(preset, specs, out, manifest, jobs, bar, fmt, images) -> None:
     todo = []
     for spec in specs:
         if spec.name in manifest["units"]:
@@ -126,7 +137,7 @@ def _generate_bags(preset, specs, out, manifest, jobs, bar) -> None:
             continue
         folder = out / spec.split
         folder.mkdir(exist_ok=True)
-        todo.append((spec, folder, _log_meta(spec, preset)))
+        todo.append((spec, folder, _log_meta(spec, preset), fmt, images))
     for name, summary in map_jobs(_bag_job, todo, jobs, ordered=False):
         manifest["units"][name] = summary
         output.write_manifest(out, manifest)

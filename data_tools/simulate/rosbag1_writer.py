@@ -1,4 +1,5 @@
 """Write one log as a ROS 1 bag with the TerraSentia topics, plus its sidecars (docs/raw_logs.md).
+The step timing, the sidecars and the summary here are the ROS 2 writer's too (rosbag2_writer.py).
 
 Per logged step the robot publishes a scan, an image and (while autonomous) the planner's poses,
 each a few milliseconds before the step time with its own jitter, and then its nav mode exactly
@@ -10,6 +11,7 @@ this step's messages, and the take-over message lands on the grid time after the
 from __future__ import annotations
 
 import json
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Iterable
 
@@ -33,12 +35,18 @@ TRUTH_HEADER = "stamp_ns," + ",".join(TRUTH_COLUMNS)
 
 
 class BagMessages:
-    """Builds the ROS messages of one step."""
+    """Builds the ROS 1 messages of one step."""
+
+    topics = DEFAULT_TOPICS
+    msgtypes = TOPIC_MSGTYPES
 
     def __init__(self):
         self.store = terrasentia_typestore()
         self.types = self.store.types
         self.seq = {key: 0 for key in DEFAULT_TOPICS}
+
+    def serialize(self, message, key: str) -> bytes:
+        return self.store.serialize_ros1(message, self.msgtypes[key])
 
     def header(self, key: str, stamp_ns: int):
         self.seq[key] += 1
@@ -80,38 +88,61 @@ class BagMessages:
 def write_log(folder: Path, name: str, meta: dict, steps: Iterable[Step],
               rng: np.random.Generator) -> dict:
     """Write NAME.bag, NAME.meta.json and NAME.truth.csv atomically; return a summary."""
-    bag, meta_path, truth_path = (folder / f"{name}{ext}"
-                                  for ext in (".bag", ".meta.json", ".truth.csv"))
-    tmp_bag, tmp_meta, tmp_truth = temp_path(bag), temp_path(meta_path), temp_path(truth_path)
+    bag = folder / f"{name}.bag"
+    tmp_bag = temp_path(bag)
     messages = BagMessages()
-    truth_rows, run_causes, run_lengths, steps_written = [], {}, {}, 0
     writer = Writer(tmp_bag)
     writer.open()
     try:
-        connections = {key: writer.add_connection(DEFAULT_TOPICS[key], TOPIC_MSGTYPES[key],
+        connections = {key: writer.add_connection(messages.topics[key], messages.msgtypes[key],
                                                   typestore=messages.store)
-                       for key in DEFAULT_TOPICS}
-        for step in steps:
-            stamps = _write_step(writer, connections, messages, step, rng)
-            truth_rows.append((min(stamps), step))
-            steps_written += 1
-            if step.autonomous:
-                run_lengths[step.run] = run_lengths.get(step.run, 0) + 1
-            if step.failure:
-                run_causes[step.run] = (step.failure, step.mechanism)
+                       for key in messages.topics}
+        written = write_steps(writer, connections, messages, steps, rng)
     except BaseException:
         writer.close()
         discard([tmp_bag])
         raise
     writer.close()
-    tmp_truth.write_text(_truth_csv(truth_rows, run_causes), encoding="utf-8")
+    return publish_log(folder, name, meta, written, [(tmp_bag, bag)])
+
+
+@dataclass
+class WrittenSteps:
+    """What a log's steps put into its bag: truth rows, runs and their failures."""
+
+    truth_rows: list[tuple[int, Step]] = field(default_factory=list)
+    run_causes: dict[int, tuple[str, str]] = field(default_factory=dict)
+    run_lengths: dict[int, int] = field(default_factory=dict)
+    steps: int = 0
+
+
+def write_steps(writer, connections, messages, steps: Iterable[Step], rng) -> WrittenSteps:
+    """Write every step's messages (BagMessages or the ROS 2 ones) through `writer`."""
+    written = WrittenSteps()
+    for step in steps:
+        stamps = _write_step(writer, connections, messages, step, rng)
+        written.truth_rows.append((min(stamps), step))
+        written.steps += 1
+        if step.autonomous:
+            written.run_lengths[step.run] = written.run_lengths.get(step.run, 0) + 1
+        if step.failure:
+            written.run_causes[step.run] = (step.failure, step.mechanism)
+    return written
+
+
+def publish_log(folder: Path, name: str, meta: dict, written: WrittenSteps,
+                bag_renames: list[tuple[Path, Path]]) -> dict:
+    """Write the sidecars, rename them and then the bag into place; return the summary."""
+    meta_path, truth_path = folder / f"{name}.meta.json", folder / f"{name}.truth.csv"
+    tmp_meta, tmp_truth = temp_path(meta_path), temp_path(truth_path)
+    tmp_truth.write_text(_truth_csv(written.truth_rows, written.run_causes), encoding="utf-8")
     tmp_meta.write_text(json.dumps(meta, indent=2, sort_keys=True) + "\n", encoding="utf-8")
-    publish([(tmp_truth, truth_path), (tmp_meta, meta_path), (tmp_bag, bag)])
-    runs = sorted(run_lengths)
-    return {"steps": steps_written, "frames": sum(run_lengths.values()),
-            "failures": len(run_causes),
-            "anomalous": anomalous_count([run_lengths[r] for r in runs],
-                                         [r in run_causes for r in runs], HORIZON)}
+    publish([(tmp_truth, truth_path), (tmp_meta, meta_path), *bag_renames])
+    runs = sorted(written.run_lengths)
+    return {"steps": written.steps, "frames": sum(written.run_lengths.values()),
+            "failures": len(written.run_causes),
+            "anomalous": anomalous_count([written.run_lengths[r] for r in runs],
+                                         [r in written.run_causes for r in runs], HORIZON)}
 
 
 def _write_step(writer, connections, messages: BagMessages, step: Step, rng) -> list[int]:
@@ -127,8 +158,7 @@ def _write_step(writer, connections, messages: BagMessages, step: Step, rng) -> 
                for (key, msg), delay in zip(built, transport) if msg is not None]
     records.sort(key=lambda r: r[0])
     for bag_time, key, msg in records:
-        data = messages.store.serialize_ros1(msg, TOPIC_MSGTYPES[key])
-        writer.write(connections[key], bag_time, data)
+        writer.write(connections[key], bag_time, messages.serialize(msg, key))
     return [r[0] for r in records]
 
 
