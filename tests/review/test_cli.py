@@ -5,12 +5,14 @@ import signal
 import socket
 import subprocess
 import sys
+import time
 
 import numpy as np
 import pytest
 from omegaconf import OmegaConf
 from rerun.chunk import RrdReader
 
+from damaged import disk_full_at, flip_byte
 from roar_lab.data.episode import EpisodeReader
 from roar_lab.review.__main__ import main
 from roar_lab.review.models import model_names
@@ -160,3 +162,41 @@ def test_serve_binds_loopback_only_and_stops_the_viewer(trained_run, home, tmp_p
     with pytest.raises(ProcessLookupError):
         os.kill(viewer_pid, 0)
     assert read_recording(tmp_path / "live.rrd")[0]["/short/camera/image"]["frame"] == [0, 1, 2]
+
+
+def test_out_a_folder_is_a_usage_error(trained_run, tmp_path, capsys):
+    run_dir, episodes = trained_run
+    with pytest.raises(SystemExit) as raised:
+        main([str(episodes), "--checkpoint", str(run_dir), "--out", str(tmp_path)])
+    assert raised.value.code == 2
+    assert f"argument --out: {tmp_path} is a folder" in capsys.readouterr().err
+
+
+def test_a_damaged_episode_stops_the_review_or_is_skipped(trained_run, tmp_path, capsys):
+    run_dir, _ = trained_run
+    good = write_tiny_episode(tmp_path / "good.mcap", tiny_frames(4))
+    bad = flip_byte(write_tiny_episode(tmp_path / "bad.mcap", tiny_frames(4)))
+    out = tmp_path / "out" / "review.rrd"
+    assert main([str(good), str(bad), "--checkpoint", str(run_dir), "--out", str(out)]) == 1
+    assert f"{bad}: damaged chunk" in capsys.readouterr().err and not out.exists()
+    assert main([str(good), str(bad), "--checkpoint", str(run_dir), "--out", str(out),
+                 "--skip-damaged"]) == 0
+    captured = capsys.readouterr()
+    assert "good: 4 of 4 frames logged" in captured.out and "bad:" not in captured.out
+    assert "skipped 1 damaged episode(s)" in captured.err and out.exists()
+
+
+def test_a_full_disk_is_an_error_within_seconds_and_keeps_the_old_recording(trained_run, tmp_path):
+    run_dir, _ = trained_run
+    episode = write_tiny_episode(tmp_path / "long.mcap", tiny_frames(40))
+    out = tmp_path / "review.rrd"
+    out.write_bytes(b"the previous recording")
+    started = time.monotonic()
+    result = subprocess.run(
+        [sys.executable, "-m", "roar_lab.review", str(episode), "--checkpoint", str(run_dir),
+         "--out", str(out), "--flush-timeout-s", "2"], capture_output=True, text=True,
+        timeout=240, env=single_thread_env(), preexec_fn=disk_full_at(200_000))
+    assert result.returncode == 1, result.stderr[-2000:]
+    assert f"error: {out}: Rerun could not write the recording within 2 s" in result.stderr
+    assert time.monotonic() - started < 120
+    assert out.read_bytes() == b"the previous recording" and not list(tmp_path.glob(".*.tmp"))

@@ -23,12 +23,15 @@ validation scalars go to `metrics/<name>` on the `epoch` timeline only.
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Mapping
 
 import numpy as np
 import rerun as rr
 
+from roar_lab.atomic import temporary_path
 from roar_lab.data.episode import Frame
 from roar_lab.data.preprocess import PreprocessConfig, project_path
 from roar_lab.detect.scoring import DISCOUNT, discounted_score
@@ -188,3 +191,52 @@ def open_recording(path: str, application_id: str = "roar_lab", recording_id: st
     sinks = [rr.FileSink(path)] + ([rr.GrpcSink(grpc_url)] if grpc_url else [])
     recording.set_sinks(*sinks, default_blueprint=blueprint)
     return recording
+
+
+FLUSH_TIMEOUT_S = 30.0  # the longest wait for Rerun to write what was logged (review --flush-timeout-s)
+
+
+class RecordingWriteError(OSError):
+    """A recording Rerun could not write (a full disk, an I/O error); its temporary is removed.
+
+    Rerun's writer threads never finish after such a failure: the process must end without
+    waiting for them (`os._exit`)."""
+
+
+class AtomicRecording:
+    """A recording saved to `.NAME.PID.tmp` beside `path` and renamed to `path` by `commit()`:
+    a failed run leaves the previous recording as it was and no partial file. `check()` (between
+    episodes, say) waits at most `flush_timeout_s` for what was logged to be written."""
+
+    def __init__(self, path: str | Path, flush_timeout_s: float = FLUSH_TIMEOUT_S, blueprint=None,
+                 grpc_url: str | None = None):
+        self.path = Path(path)
+        self.temporary = temporary_path(self.path)
+        self.flush_timeout_s = flush_timeout_s
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.stream = open_recording(str(self.temporary), blueprint=blueprint, grpc_url=grpc_url)
+
+    def check(self) -> None:
+        """Flush, bounded; a failed or stalled write is a `RecordingWriteError` naming the file."""
+        try:
+            self.stream.flush(timeout_sec=self.flush_timeout_s)
+        except RuntimeError as error:
+            self.discard()
+            raise RecordingWriteError(f"{self.path}: Rerun could not write the recording within "
+                                      f"{self.flush_timeout_s:g} s (full disk?): {error}") from error
+
+    def commit(self) -> Path:
+        """Write everything, sync it to disk and rename it into place."""
+        self.check()
+        self.stream.disconnect()
+        try:
+            with open(self.temporary, "rb+") as handle:
+                os.fsync(handle.fileno())
+            os.replace(self.temporary, self.path)
+        except OSError as error:
+            self.discard()
+            raise RecordingWriteError(f"{self.path}: cannot save the recording: {error}") from error
+        return self.path
+
+    def discard(self) -> None:
+        self.temporary.unlink(missing_ok=True)
