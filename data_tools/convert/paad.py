@@ -128,7 +128,8 @@ class PaadConverter:
             report.drop("missing image")
             return None
         try:
-            jpeg = _as_jpeg(image_path.read_bytes(), image_path)
+            jpeg = _as_jpeg(image_path.read_bytes(), image_path,
+                            self.settings.profile.jpeg_quality)
         except ValueError as error:
             report.warn("undecodable image", f"{where}: {error}; frame dropped")
             report.drop("undecodable image")
@@ -187,7 +188,7 @@ def _row_problem(ranges, xs, ys, label) -> tuple[str, str] | None:
     return None
 
 
-def _as_jpeg(data: bytes, path: Path) -> bytes:
+def _as_jpeg(data: bytes, path: Path, quality: int) -> bytes:
     """The file's JPEG bytes (checked), or the image re-encoded as JPEG."""
     if not data:
         raise ValueError(f"{path}: empty image file")
@@ -200,4 +201,4 @@ def _as_jpeg(data: bytes, path: Path) -> bytes:
     image = cv2.imdecode(np.frombuffer(data, dtype=np.uint8), cv2.IMREAD_COLOR)
     if image is None:
         raise ValueError(f"{path}: image does not decode")
-    return cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, 95])[1].tobytes()
+    return cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, quality])[1].tobytes()

@@ -2,9 +2,10 @@
 
     python experiments/benchmarks/bench_convert_label.py [--preset demo] [--workers 2]
 
-Simulates the preset's ROS 1 bags and PAAD-layout folder once (not timed), then times
-`python -m data_tools.convert` for both formats and `python -m roar_lab.label` on the episodes.
-Targets: at least 500 frames/s converting and 2,000 frames/s labelling on 2 cores.
+Simulates the preset's logs once (not timed) as ROS 1 bags, as ROS 2 bags with compressed and with
+raw images, and in the PAAD layout, then times `python -m data_tools.convert` for each and
+`python -m roar_lab.label` on the episodes. Targets: at least 500 frames/s converting and 2,000
+frames/s labelling on 2 cores; ROS 2 with compressed images at least 0.8 of the ROS 1 rate.
 """
 
 from __future__ import annotations
@@ -16,7 +17,17 @@ import tempfile
 import time
 from pathlib import Path
 
+from data_tools.ros_types import SIMULATED_RAW_IMAGE_TOPIC
 from roar_lab.data.episode import EpisodeReader, list_episodes
+
+# name -> (simulator flags, converter flags) of each input kind
+LOGS = {
+    "rosbag1": (["--format", "rosbag1"], ["--format", "rosbag1"]),
+    "rosbag2 compressed": (["--format", "rosbag2"], ["--format", "rosbag2"]),
+    "rosbag2 raw": (["--format", "rosbag2", "--images", "raw"],
+                    ["--format", "rosbag2", "--topics", f"image={SIMULATED_RAW_IMAGE_TOPIC}"]),
+    "paad": (["--format", "paad"], ["--format", "paad"]),
+}
 
 
 def run(*args: str) -> float:
@@ -36,22 +47,27 @@ def main() -> None:
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
-        for log_format in ("rosbag1", "paad"):
-            run("data_tools.simulate", "--preset", args.preset, "--seed", "0", "--format",
-                log_format, "--out", str(work / log_format))
+        folders = {name: work / name.replace(" ", "_") for name in LOGS}
+        for name, (simulate_flags, _) in LOGS.items():
+            run("data_tools.simulate", "--preset", args.preset, "--seed", "0", "--quiet",
+                *simulate_flags, "--out", str(folders[name]))
         rows = []
-        for log_format in ("rosbag1", "paad"):
-            out = work / f"episodes_{log_format}"
-            seconds = run("data_tools.convert", "--format", log_format, "--workers", args.workers,
-                          "--out", str(out), str(work / log_format))
-            frames = frame_count(out)
-            rows.append((f"convert {log_format}", frames, seconds))
+        for name, (_, convert_flags) in LOGS.items():
+            out = work / f"episodes_{folders[name].name}"
+            seconds = run("data_tools.convert", *convert_flags, "--workers", args.workers,
+                          "--out", str(out), str(folders[name]))
+            rows.append((f"convert {name}", frame_count(out), seconds))
         out = work / "episodes_rosbag1"
         seconds = run("roar_lab.label", "--workers", args.workers, str(out))
         rows.append(("label (in place)", frame_count(out), seconds))
-    print(f"{'stage':<20}{'frames':>8}{'seconds':>10}{'frames/s':>10}")
+    print(f"{'stage':<28}{'frames':>8}{'seconds':>10}{'frames/s':>10}")
+    rates = {}
     for stage, frames, seconds in rows:
-        print(f"{stage:<20}{frames:>8}{seconds:>10.2f}{frames / seconds:>10.0f}")
+        rates[stage] = frames / seconds
+        print(f"{stage:<28}{frames:>8}{seconds:>10.2f}{rates[stage]:>10.0f}")
+    for kind in ("compressed", "raw"):
+        print(f"rosbag2 {kind} / rosbag1: "
+              f"{rates[f'convert rosbag2 {kind}'] / rates['convert rosbag1']:.2f}")
 
 
 if __name__ == "__main__":
