@@ -27,8 +27,7 @@ from data_tools.convert.common import (ConvertSettings, DraftEpisode, DraftFrame
                                        SourceReport, failure_labels, read_meta_sidecar,
                                        read_truth_csv, truth_row, write_draft)
 from data_tools.convert.publish import source_stem
-from data_tools.convert.sensors import (AUTONOMOUS, MANUAL, ScanGeometry, SensorConventions,
-                                        decoder_for)
+from data_tools.convert.sensors import AUTONOMOUS, MANUAL, ScanGeometry, decoder_for
 
 SENSOR_KEYS = ("image", "scan", "plan")
 OPENERS = {"rosbag1": rosbag1.open_bag, "rosbag2": rosbag2.open_bag}
@@ -51,8 +50,6 @@ class BagConverter:
         self.settings, self.fmt = settings, fmt
         profile = settings.profile
         self.topics = profile.topics
-        self.conventions = SensorConventions(profile.jpeg_quality, profile.lidar_upside_down,
-                                             profile.autonomous_value)
         self.period_ns = int(round(1e9 / profile.rate_hz))
         self.staleness_ns = int(profile.staleness_s * 1e9)
 
@@ -94,7 +91,7 @@ class _BagRun:
             connections = self._connections(reader)
             key_of = {conn.id: key for key, conns in connections.items() for conn in conns}
             decoders = {conn.id: decoder_for(key, conn.msgtype, conn.topic,
-                                             self.converter.conventions)
+                                             self.settings.profile)
                         for key, conns in connections.items() for conn in conns}
             last_time = None
             counts = dict.fromkeys(connections, 0)

@@ -16,6 +16,7 @@ import cv2
 import numpy as np
 
 from data_tools.convert.common import InputError, check_jpeg, check_path
+from data_tools.convert.profile import RobotProfile
 from data_tools.ros_types import (BOOL_MSGTYPE, COMPRESSED_IMAGE_MSGTYPE, DRIVE_MODE_AUTONOMOUS,
                                   DRIVE_MODE_MANUAL, INTEGER_MSGTYPES, LASER_SCAN_MSGTYPE,
                                   PATH_MSGTYPE, POSE_ARRAY_MSGTYPE, RAW_IMAGE_MSGTYPE,
@@ -28,15 +29,6 @@ TO_BGR = {"rgb8": cv2.COLOR_RGB2BGR, "rgba8": cv2.COLOR_RGBA2BGR, "bgra8": cv2.C
 GRID_STEP_RAD = (LIDAR_END_ANGLE_RAD - LIDAR_START_ANGLE_RAD) / (LIDAR_BEAMS - 1)
 
 AUTONOMOUS, MANUAL, OTHER_MODE = "autonomous", "manual", "other"
-
-
-@dataclass(frozen=True)
-class SensorConventions:
-    """How a robot's messages are read (from its profile)."""
-
-    jpeg_quality: int
-    lidar_upside_down: bool
-    autonomous_value: int | None
 
 
 # ---- camera --------------------------------------------------------------------------------------
@@ -69,7 +61,7 @@ def compressed_kind(image_format: str, topic: str) -> str:
                      f"(CompressedImage must be JPEG or PNG)")
 
 
-def decode_compressed(message: Any, topic: str, conventions: SensorConventions) -> CameraImage:
+def decode_compressed(message: Any, topic: str, profile: RobotProfile) -> CameraImage:
     data = bytes(message.data)
     if compressed_kind(message.format, topic) == "jpeg":
         check_jpeg(data)
@@ -79,10 +71,10 @@ def decode_compressed(message: Any, topic: str, conventions: SensorConventions) 
     pixels = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR)
     if pixels is None:
         raise ValueError("PNG image does not decode")
-    return CameraImage(pixels=pixels, quality=conventions.jpeg_quality)
+    return CameraImage(pixels=pixels, quality=profile.jpeg_quality)
 
 
-def decode_raw(message: Any, topic: str, conventions: SensorConventions) -> CameraImage:
+def decode_raw(message: Any, topic: str, profile: RobotProfile) -> CameraImage:
     encoding = message.encoding.lower()
     if encoding not in RAW_CHANNELS:
         raise InputError(f"{topic}: image encoding {message.encoding!r} is not supported "
@@ -100,7 +92,7 @@ def decode_raw(message: Any, topic: str, conventions: SensorConventions) -> Came
         pixels = cv2.cvtColor(pixels, TO_BGR[encoding])
     elif channels == 1:
         pixels = pixels[:, :, 0]
-    return CameraImage(pixels=np.ascontiguousarray(pixels), quality=conventions.jpeg_quality)
+    return CameraImage(pixels=np.ascontiguousarray(pixels), quality=profile.jpeg_quality)
 
 
 # ---- LiDAR ---------------------------------------------------------------------------------------
@@ -198,14 +190,14 @@ def terrabot_mode(message: Any) -> str:
         else OTHER_MODE
 
 
-def autonomy_decoder(msgtype: str, topic: str, conventions: SensorConventions):
+def autonomy_decoder(msgtype: str, topic: str, profile: RobotProfile):
     """message -> AUTONOMOUS, MANUAL (leaving autonomy for it is a take-over) or OTHER_MODE."""
     if msgtype == TERRABOT_MSGTYPE:
         return terrabot_mode
     if msgtype == BOOL_MSGTYPE:
         return lambda message: AUTONOMOUS if message.data else MANUAL
     if msgtype in INTEGER_MSGTYPES:
-        value = conventions.autonomous_value
+        value = profile.autonomous_value
         if value is None:
             raise InputError(f"{topic}: autonomy topic of type {msgtype} needs the value that "
                              f"means autonomous: give --autonomous-value N (or autonomous_value "
@@ -217,10 +209,10 @@ def autonomy_decoder(msgtype: str, topic: str, conventions: SensorConventions):
 
 
 def decoder_for(key: str, msgtype: str, topic: str,
-                conventions: SensorConventions) -> Callable[[Any], Any]:
+                profile: RobotProfile) -> Callable[[Any], Any]:
     """The decoder of topic `topic` (converter key `key`) carrying `msgtype` messages."""
     if key == "nav_mode":
-        return autonomy_decoder(msgtype, topic, conventions)
+        return autonomy_decoder(msgtype, topic, profile)
     accepted = {"image": {COMPRESSED_IMAGE_MSGTYPE: decode_compressed, RAW_IMAGE_MSGTYPE: decode_raw},
                 "scan": {LASER_SCAN_MSGTYPE: None},
                 "plan": {POSE_ARRAY_MSGTYPE: None, PATH_MSGTYPE: None}}[key]
@@ -229,9 +221,9 @@ def decoder_for(key: str, msgtype: str, topic: str,
                          f"{' or '.join(accepted)}")
     if key == "image":
         decode = accepted[msgtype]
-        return lambda message: decode(message, topic, conventions)
+        return lambda message: decode(message, topic, profile)
     if key == "scan":
-        return LidarGrid(conventions.lidar_upside_down, topic).resample
+        return LidarGrid(profile.lidar_upside_down, topic).resample
     if msgtype == PATH_MSGTYPE:
         return lambda message: decode_poses([stamped.pose for stamped in message.poses])
     return lambda message: decode_poses(message.poses)
