@@ -15,8 +15,10 @@ from foxglove_schemas_protobuf.FrameTransforms_pb2 import FrameTransforms
 
 from data_tools.convert.__main__ import main as convert_main
 from data_tools.convert.common import failure_labels
-from data_tools.convert.sensors import LidarGrid
-from data_tools.ros_types import INTEGER_MSGTYPES, POSE_ARRAY_MSGTYPE, TERRABOT_MSGTYPE
+from data_tools.convert.profile import RobotProfile
+from data_tools.convert.sensors import LidarGrid, decoder_for
+from data_tools.ros_types import (INTEGER_MSGTYPES, POSE_ARRAY_MSGTYPE, RAW_IMAGE_MSGTYPE,
+                                  TERRABOT_MSGTYPE)
 from roar_lab.data.episode import LIDAR_BEAMS, EpisodeReader, TOPIC_TRANSFORMS, list_episodes
 from ros2logs import (CUSTOM_MSGTYPE, TOPICS_FLAG, Ros2Plan, bare_mcap, camera_bgr,
                       write_ros2_bag)
@@ -177,6 +179,42 @@ def test_bad_bags_fail_named_and_the_rest_of_the_batch_converts(tmp_path, capsys
     assert [p.name for p in list_episodes(tmp_path / "ep")] == ["good_000.mcap"]
     assert not list((tmp_path / "ep").glob(".staging-*"))
     assert len(list((tmp_path / "ep" / ".manifests").iterdir())) == 1
+
+
+def test_types_come_from_the_bag_else_from_the_distribution_given(tmp_path, capsys):
+    inputs = tmp_path / "in"
+    write_ros2_bag(inputs / "humble_sqlite", Ros2Plan(storage="sqlite3", without_definitions=True))
+    write_ros2_bag(inputs / "custom_sqlite", Ros2Plan(
+        storage="sqlite3", without_definitions=True, autonomy_type=CUSTOM_MSGTYPE,
+        modes=[(0.0, 1)]))
+    write_ros2_bag(inputs / "custom_mcap", Ros2Plan(autonomy_type=CUSTOM_MSGTYPE,
+                                                    modes=[(0.0, 1)]))
+    assert convert("--out", tmp_path / "ep", "--topics", TOPICS_FLAG, "--ros-distro", "jazzy",
+                   inputs) == 1
+    failed = dict(re.findall(r"FAILED \S+/(\w+): (.*)", capsys.readouterr().err))
+    assert set(failed) == {"custom_sqlite", "custom_mcap"}
+    assert "does not define" in failed["custom_sqlite"] and "jazzy" in failed["custom_sqlite"]
+    # the MCAP bag defines its type: it is read, and refused only as no autonomy type
+    assert "does not define" not in failed["custom_mcap"]
+    assert f"autonomy topic has type {CUSTOM_MSGTYPE}" in failed["custom_mcap"]
+    (episode,) = episodes(tmp_path / "ep")
+    assert episode.metadata.converter["ros_distro"] == "jazzy"
+
+
+def test_a_raw_image_with_row_padding_keeps_its_pixels():
+    class Message:  # rgb8 rows of 32 pixels padded to 100 bytes with garbage
+        height, width, step, encoding = 16, 32, 100, "rgb8"
+    rows = np.full((16, 100), 255, np.uint8)
+    pixels = np.zeros((16, 32, 3), np.uint8)
+    pixels[:, :16] = (200, 30, 30)  # red on the left, blue on the right (RGB)
+    pixels[:, 16:] = (30, 30, 200)
+    rows[:, :96] = pixels.reshape(16, 96)
+    Message.data = rows.ravel()
+    decode = decoder_for("image", RAW_IMAGE_MSGTYPE, "/camera/image",
+                         RobotProfile(jpeg_quality=100))
+    jpeg = decode(Message).jpeg()
+    got = cv2.imdecode(np.frombuffer(jpeg, np.uint8), cv2.IMREAD_COLOR).astype(float)
+    assert np.abs(got - pixels[:, :, ::-1]).mean() < 3.0
 
 
 def test_a_file_that_is_no_ros2_bag_is_named(tmp_path, capsys):
