@@ -1,16 +1,16 @@
 """python -m roar_lab.demo [--out demo_out] [--seed S] : the whole chain on simulated data, on CPU.
 
-Simulates the `demo` preset as ROS 1 bags, converts and labels them, writes the shared camera trunk
-(a seeded random one at half resolution unless `--pretrain-steps N` pretrains it on the
-simulator's visual-navigation ground truth: the few steps that fit here explain nothing and a
-random trunk scored no worse, see docs/training.md), fills the feature cache of that trunk,
-trains ROAR and PAAD side by side (one core each, their output in `runs/MODEL.log`), fits the
-two reference learners (gradient-boosted trees on hand-made sensor features, with and without
-their recent history, `roar_lab.eval.reference`) on the same training episodes, and prints the
-four models' test PR-AUC with 95 % intervals over resampled test episodes, ROAR's paired lead
-over PAAD, and `figure: PATH` (`demo.png`: PR curves, false alarms on harmless total occlusion
-at equal recall; `roar_lab.demo_report`). Every stage is the project's own command, run as a user
-would; a re-run skips what is finished.
+Simulates the `demo` preset as ROS 1 bags (ROS 2 bags with `--log-format rosbag2`), converts and
+labels them, writes the shared camera trunk (a seeded random one at half resolution unless
+`--pretrain-steps N` pretrains it on the simulator's visual-navigation ground truth: the few steps
+that fit here explain nothing and a random trunk scored no worse, see docs/training.md), fills the
+feature cache of that trunk, trains ROAR and PAAD side by side (one core each, their output in
+`runs/MODEL.log`), fits the two reference learners (gradient-boosted trees on hand-made sensor
+features, with and without their recent history, `roar_lab.eval.reference`) on the same training
+episodes, and prints the four models' test PR-AUC with 95 % intervals over resampled test episodes,
+ROAR's paired lead over PAAD, and `figure: PATH` (`demo.png`: PR curves, false alarms on harmless
+total occlusion at equal recall; `roar_lab.demo_report`). Every stage is the project's own command,
+run as a user would; a re-run skips what is finished.
 """
 
 from __future__ import annotations
@@ -27,8 +27,9 @@ from roar_lab.demo_report import draw_figure, evaluate, print_report
 from roar_lab.experiments.names import MODEL_NAMES
 from roar_lab.experiments.reference_runs import MODEL_KEY, NAMES, fit_reference_run
 from roar_lab.experiments.runs import RunKey, RunRecord, read_run
-from roar_lab.experiments.workspace import (DataPaths, Stage, StageFailed, build_feature_cache,
-                                            prepare_data, run_stages_at_once)
+from roar_lab.experiments.workspace import (LOG_FORMATS, DataPaths, Stage, StageFailed,
+                                            build_feature_cache, prepare_data,
+                                            run_stages_at_once)
 from roar_lab.logs import add_logging_flags, configure_from_args
 
 MODELS = ("roar", "paad")
@@ -44,6 +45,8 @@ def main(argv: list[str] | None = None) -> int:
                         help="visual-navigation pretraining steps of the camera trunk (default 0: "
                              "a seeded random trunk)")
     parser.add_argument("--experiment", default="demo", help="conf/experiment/ preset for training")
+    parser.add_argument("--log-format", choices=LOG_FORMATS, default="rosbag1",
+                        help="simulated logs as ROS 1 bags (default) or ROS 2 bags")
     add_logging_flags(parser)
     args = parser.parse_args(argv)
     configure_from_args(args)
@@ -66,7 +69,7 @@ def prepare_and_train(out: Path, args: argparse.Namespace) -> Path:
     """Data, trunk and feature cache, then ROAR and PAAD side by side; returns the runs folder."""
     episodes, trunk = out / "episodes", out / "trunk.pt"
     prepare_data(DataPaths(logs=out / "logs", episodes=episodes, trunk=trunk), args.preset,
-                 args.seed, args.pretrain_steps)
+                 args.seed, args.pretrain_steps, log_format=args.log_format)
     runs = out / "runs"
     pending = [model for model in MODELS if not (runs / model / "scores.json").exists()]
     if pending:

@@ -13,10 +13,12 @@ import torch
 from fabricated_runs import fabricate_run, save_predictions, scores
 from omegaconf import OmegaConf
 
+from roar_lab.data.episode import EpisodeReader, list_episodes
 from roar_lab.demo_report import draw_figure, evaluate, print_report
 from roar_lab.eval.metrics import threshold_at_recall
 from roar_lab.experiments.predictions import run_predictions
 from roar_lab.experiments.runs import RunRecord, read_run
+from roar_lab.experiments.workspace import DataPaths, make_episodes
 from roar_lab.models.resnet import CameraTrunk
 
 MODEL_NAMES = ("ROAR", "PAAD", "Reference (GBM)", "Reference (memoryless GBM)")
@@ -82,11 +84,22 @@ def test_demo_chain_on_the_tiny_preset_with_a_seed(tmp_path):
 
 def test_a_failed_data_stage_is_one_error_line_and_exit_1(tmp_path):
     result = subprocess.run([sys.executable, "-m", "roar_lab.demo", "--out", str(tmp_path / "demo"),
-                             "--preset", "no_such_preset"], capture_output=True, text=True,
-                            timeout=120)
+                             "--preset", "no_such_preset", "--log-format", "rosbag2"],
+                            capture_output=True, text=True, timeout=120)
     assert result.returncode == 1
     assert "error: stage simulate failed (exit" in result.stderr
+    assert "--format rosbag2" in result.stderr  # the stage's command, as the demo ran it
     assert "Traceback" not in result.stderr.split("error: stage simulate")[-1]
+
+
+def test_the_demo_data_stages_run_on_ros2_bags(tmp_path):
+    paths = DataPaths(logs=tmp_path / "logs", episodes=tmp_path / "episodes",
+                      trunk=tmp_path / "trunk.pt")
+    make_episodes(paths, "tiny", 0, "rosbag2")
+    assert len(list(paths.logs.rglob("metadata.yaml"))) == 3
+    readers = [EpisodeReader(path) for path in list_episodes(paths.episodes)]
+    assert readers and all(r.metadata.converter["name"] == "rosbag2" for r in readers)
+    assert any(r.arrays().lidar_occluded.any() for r in readers)  # occlusion labelled
 
 
 def fabricated_split(rng, frames=200, shift=0.0):

@@ -108,15 +108,23 @@ class DataPaths:
     trunk: Path
 
 
-def prepare_data(paths: DataPaths, preset: str, seed: int, pretrain_steps: int,
-                 image_downscale: int | None = None) -> None:
-    """Simulate ROS 1 bags, convert and label them, pretrain the shared camera trunk (at
-    `image_downscale`, or the pretrain command's default resolution)."""
+LOG_FORMATS = ("rosbag1", "rosbag2")  # the simulated logs the episodes are converted from
+
+
+def make_episodes(paths: DataPaths, preset: str, seed: int, log_format: str = "rosbag1") -> None:
+    """Simulate logs as ROS 1 or ROS 2 bags (`log_format`), convert and label them."""
     run_stage("simulate", "data_tools.simulate", "--preset", preset, "--seed", str(seed),
-              "--format", "rosbag1", "--out", str(paths.logs), "--quiet")
-    run_stage("convert", "data_tools.convert", "--format", "rosbag1", "--out", str(paths.episodes),
-              str(paths.logs))
+              "--format", log_format, "--out", str(paths.logs), "--quiet")
+    run_stage("convert", "data_tools.convert", "--format", log_format, "--out",
+              str(paths.episodes), str(paths.logs))
     run_stage("label", "roar_lab.label", str(paths.episodes))
+
+
+def prepare_data(paths: DataPaths, preset: str, seed: int, pretrain_steps: int,
+                 image_downscale: int | None = None, log_format: str = "rosbag1") -> None:
+    """The episodes (`make_episodes`), then the shared camera trunk pretrained on them (at
+    `image_downscale`, or the pretrain command's default resolution)."""
+    make_episodes(paths, preset, seed, log_format)
     if not paths.trunk.exists():
         resolution = [] if image_downscale is None else ["--image-downscale", str(image_downscale)]
         run_stage("pretrain camera trunk", "roar_lab.pretrain", "--episodes", str(paths.episodes),
