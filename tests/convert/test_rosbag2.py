@@ -4,6 +4,7 @@ LiDAR resampling, plan and autonomy types, robot profiles, sensor frames, and th
 from __future__ import annotations
 
 import math
+import os
 import re
 from pathlib import Path
 
@@ -69,6 +70,21 @@ def test_a_folder_is_searched_for_bags_and_bare_mcaps_only(tmp_path, capsys):
     assert "inputs: 2 (converted 0, skipped as done 2" in capsys.readouterr().out
     assert sorted(p.name for p in list_episodes(tmp_path / "logs" / "episodes")) == [
         "run_a_000.mcap", "run_b_000.mcap"]
+
+
+def test_a_bag_folder_is_converted_again_when_a_file_in_it_or_a_setting_changes(tmp_path,
+                                                                               capsys):
+    bag = write_ros2_bag(tmp_path / "run", Ros2Plan(duration_s=2))
+    args = ["--out", tmp_path / "ep", "--topics", TOPICS_FLAG, bag]
+    assert convert(*args) == 0 and convert(*args) == 0
+    assert "converted 0, skipped as done 1" in capsys.readouterr().out
+    (mcap,) = bag.glob("*.mcap")
+    os.utime(mcap, ns=(mcap.stat().st_atime_ns, mcap.stat().st_mtime_ns + 10**9))
+    assert convert(*args) == 0
+    assert "converted 1, skipped as done 0" in capsys.readouterr().out
+    assert convert(*args, "--ros-distro", "jazzy") == 0
+    captured = capsys.readouterr()
+    assert "converted 1" in captured.out and "'humble' -> 'jazzy'" in captured.err
 
 
 @pytest.mark.parametrize("encoding", ["jpeg", "png", "rgb8", "bgr8", "mono8", "rgba8", "bgra8"])
