@@ -36,6 +36,12 @@ def episodes(folder: Path) -> list[EpisodeReader]:
     return [EpisodeReader(path) for path in list_episodes(folder)]
 
 
+def frame_transforms(episode: EpisodeReader) -> list[FrameTransforms]:
+    with open(episode.path, "rb") as handle:
+        return [FrameTransforms.FromString(message.data) for _, _, message
+                in make_reader(handle).iter_messages(topics=[TOPIC_TRANSFORMS])]
+
+
 @pytest.mark.parametrize("storage, bare", [("mcap", False), ("sqlite3", False), ("mcap", True)])
 def test_the_contract_command_converts_each_storage(tmp_path, storage, bare):
     bag = write_ros2_bag(tmp_path / "drive", Ros2Plan(
@@ -56,6 +62,12 @@ def test_the_contract_command_converts_each_storage(tmp_path, storage, bare):
         "beams": 1081, "angle_min_rad": pytest.approx(-0.75 * math.pi),
         "angle_max_rad": pytest.approx(0.75 * math.pi),
         "angle_increment_rad": pytest.approx(math.radians(0.25))}]
+    (first_transforms, *_) = frame_transforms(first)
+    for transform in first_transforms.transforms:  # identity without a profile's frames
+        assert transform.parent_frame_id == "base_link"
+        assert (transform.translation.x, transform.translation.y, transform.translation.z,
+                transform.rotation.w) == (0.0, 0.0, 0.0, 1.0)
+    assert sorted(t.child_frame_id for t in first_transforms.transforms) == ["camera", "lidar"]
 
 
 def test_a_folder_is_searched_for_bags_and_bare_mcaps_only(tmp_path, capsys):
@@ -255,9 +267,7 @@ def test_the_profile_in_the_docs_converts_its_robot_and_flags_override_it(tmp_pa
     converter = episode.metadata.converter
     assert episode.metadata.robot == "acme_rover" and converter["jpeg_quality"] == 90
     assert converter["rate_hz"] == 5.0 and len(episode) == 19
-    with open(episode.path, "rb") as handle:
-        transforms = [FrameTransforms.FromString(message.data) for _, channel, message
-                      in make_reader(handle).iter_messages(topics=[TOPIC_TRANSFORMS])]
+    transforms = frame_transforms(episode)
     assert len(transforms) == len(episode)
     by_child = {t.child_frame_id: t for t in transforms[0].transforms}
     assert set(by_child) == {"lidar", "camera"} and by_child["lidar"].parent_frame_id == "base_link"
