@@ -72,7 +72,19 @@ def output_path_problem(path: Path) -> str | None:
     be, no write permission or a read-only file system), or None."""
     if path.is_dir():
         return f"{path} is a folder, not a file"
-    folder = path.parent
+    return _creation_problem(path, path.parent)
+
+
+def folder_path_problem(path: Path) -> str | None:
+    """Why files could not be written into the folder `path` (a file there or above it, no write
+    permission or a read-only file system), or None."""
+    if path.exists() and not path.is_dir():
+        return f"{path} is a file, not a folder"
+    return _creation_problem(path, path)
+
+
+def _creation_problem(path: Path, folder: Path) -> str | None:
+    """Why `path` could not be made in `folder` (created where missing), or None."""
     while not folder.exists():
         folder = folder.parent
     if not folder.is_dir():

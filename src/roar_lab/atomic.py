@@ -6,6 +6,7 @@ dot-file temporary (named after its process, so a later run can tell it is stale
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 from contextlib import contextmanager, suppress
@@ -13,8 +14,27 @@ from pathlib import Path
 from typing import IO, Iterator
 
 
+NAME_MAX_BYTES = 255  # the longest file name of the usual file systems (ext4, XFS, Btrfs, APFS)
+TEMPORARY_EXTRA_BYTES = len("...tmp") + 10  # its dots, `tmp` and a process id (<= 10 digits)
+HASH_CHARACTERS = 12
+
+
+def fitting_name(name: str, limit: int = NAME_MAX_BYTES) -> str:
+    """`name` if it fits in `limit` bytes (UTF-8), else its start, `~` and a hash of the whole
+    name, with its suffixes (`.flipped.npy`) kept: distinct long names stay distinct."""
+    encoded = name.encode()
+    if len(encoded) <= limit:
+        return name
+    suffix = "".join(Path(name).suffixes)[-limit // 2:]
+    digest = hashlib.sha256(encoded).hexdigest()[:HASH_CHARACTERS]
+    room = limit - len(suffix.encode()) - 1 - HASH_CHARACTERS
+    stem = name[:len(name) - len(suffix)].encode()[:room].decode(errors="ignore")
+    return f"{stem}~{digest}{suffix}"
+
+
 def temporary_path(path: Path) -> Path:
-    return path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    name = fitting_name(path.name, NAME_MAX_BYTES - TEMPORARY_EXTRA_BYTES)
+    return path.with_name(f".{name}.{os.getpid()}.tmp")
 
 
 class AtomicFile:
@@ -75,6 +95,8 @@ def remove_stale_temporaries(folder: str | Path, name: str = "*") -> list[Path]:
     """Delete the temporaries of files matching `name` in `folder` whose writer's process is
     gone (killed mid-write); those of running processes are left alone."""
     removed = []
+    if "*" not in name:
+        name = fitting_name(name, NAME_MAX_BYTES - TEMPORARY_EXTRA_BYTES)
     for temporary in Path(folder).glob(f".{name}.*.tmp"):
         pid = temporary.name.rsplit(".", 2)[-2]
         if pid.isdigit() and not process_alive(int(pid)):

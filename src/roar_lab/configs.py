@@ -5,7 +5,9 @@ editable checkout and a wheel read the same files through ``pkg://roar_lab.conf`
 ``TrainConfig``, made of the dataclasses the code takes (``DataSettings``, ``LossWeights``,
 ``OptimizerSettings``, ...), registered with Hydra's ConfigStore as ``train_schema``: every
 default lives in its dataclass, the YAML groups hold only what an option changes, and a key that
-does not exist or a value of the wrong type is an error naming the key.
+does not exist or a value of the wrong type is an error naming the key. `checked_config` builds the
+dataclasses, whose checks make a value out of range (``seed=-1``, ``trainer.max_epochs=0``) an
+error naming its key too.
 """
 
 from __future__ import annotations
@@ -18,9 +20,11 @@ from typing import Any, Optional, Union
 from hydra import compose, initialize_config_module
 from hydra.core.config_store import ConfigStore
 from hydra.core.global_hydra import GlobalHydra
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
+from roar_lab.build import ConfigError
 from roar_lab.data.episode_data import DataSettings
+from roar_lab.settings_checks import above, at_least, fraction_or_count
 from roar_lab.task import LossWeights, OptimizerSettings, ScheduleSettings
 from roar_lab.viz.callback import DiagnosticsConfig
 
@@ -54,6 +58,13 @@ class TrainerSettings:
     limit_val_batches: Union[int, float] = 1.0
     enable_progress_bar: bool = True
     resume: bool = False  # fit(ckpt_path="last") from <run folder>/checkpoints/last.ckpt
+
+    def __post_init__(self):
+        for key in ("max_epochs", "max_steps", "check_val_every_n_epoch", "log_every_n_steps"):
+            at_least(f"trainer.{key}", getattr(self, key), 1)
+        above("trainer.gradient_clip_val", self.gradient_clip_val, 0)
+        for key in ("limit_train_batches", "limit_val_batches"):
+            fraction_or_count(f"trainer.{key}", getattr(self, key))
 
 
 @dataclass
@@ -106,8 +117,22 @@ class TrainConfig:
     # random initialisation (docs/training.md, "Camera trunk").
     camera_trunk: Optional[str] = None
 
+    def __post_init__(self):
+        at_least("seed", self.seed, 0)
+        at_least("torch_threads", self.torch_threads, 1)
+        at_least("horizon", self.horizon, 1)
+
 
 ConfigStore.instance().store(name="train_schema", node=TrainConfig)
+
+
+def checked_config(cfg: DictConfig) -> TrainConfig:
+    """The typed settings of a composed training configuration, or a `ConfigError` naming the
+    key whose value is out of range."""
+    try:
+        return OmegaConf.to_object(cfg)
+    except ValueError as error:
+        raise ConfigError(str(error)) from error
 
 
 def config_files() -> Traversable:

@@ -17,6 +17,7 @@ from roar_lab.eval.metrics import best_f1_threshold, score
 from roar_lab.eval.runner import EpisodeOutputs, run_chunk
 from roar_lab.models.interface import StepModel
 from roar_lab.models.loss import compute_loss
+from roar_lab.settings_checks import above, at_least, between
 
 
 @dataclass
@@ -42,6 +43,9 @@ class OptimizerSettings:
     def __post_init__(self):
         if self.name not in OPTIMIZERS:
             raise ValueError(f"optimizer.name={self.name}: choose from {', '.join(OPTIMIZERS)}")
+        above("optimizer.lr", self.lr, 0)
+        at_least("optimizer.weight_decay", self.weight_decay, 0)
+        between("optimizer.momentum", self.momentum, 0.0, 1.0)
 
 
 @dataclass
@@ -57,6 +61,10 @@ class ScheduleSettings:
     def __post_init__(self):
         if self.name not in SCHEDULES:
             raise ValueError(f"lr_schedule.name={self.name}: choose from {', '.join(SCHEDULES)}")
+        for key in ("max_epochs", "step_size"):
+            at_least(f"lr_schedule.{key}", getattr(self, key), 1)
+        at_least("lr_schedule.min_lr", self.min_lr, 0)
+        above("lr_schedule.gamma", self.gamma, 0)
 
 
 def make_optimizer(parameters, settings: OptimizerSettings) -> torch.optim.Optimizer:

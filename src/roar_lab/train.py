@@ -6,11 +6,17 @@ last.ckpt), `metrics.jsonl` / `metrics.csv`, `learning_curve.png` (validation PR
 per epoch), `scores.json` (final validation and test scores) and `predictions_test.npz` (the best
 checkpoint's test predictions, per frame). `main()` returns the validation PR-AUC (`objective`).
 `-m` sweeps, e.g. `python -m roar_lab.train -m model=roar,paad seed=1,2,3,4,5`.
+
+Before any work: a setting out of range is a usage error naming its key (exit 2), as is a
+`hydra.run.dir` that cannot be a folder; episodes that cannot train (a damaged one, unless
+`data.skip_damaged=true`; no training window, no validation episode, no positive failure label
+in training or validation) are an error saying so (exit 1).
 """
 
 from __future__ import annotations
 
 import os
+import sys
 from pathlib import Path
 
 import hydra
@@ -18,10 +24,12 @@ import torch
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
+from roar_lab.argtypes import folder_path_problem
 from roar_lab.atomic import write_json_atomic
-from roar_lab.build import datamodule_from_config, model_from_config, task_from_config
-from roar_lab.configs import CONFIG_PATH
-from roar_lab.data.episode_data import EpisodeDataModule
+from roar_lab.build import ConfigError, datamodule_from_config, model_from_config, task_from_config
+from roar_lab.configs import CONFIG_PATH, checked_config
+from roar_lab.data.episode_data import EpisodeDataModule, TrainingDataError
+from roar_lab.data.integrity import DamagedEpisodesError, report_skipped
 from roar_lab.eval.predictions import cache_path, from_episode_outputs, save_predictions
 from roar_lab.provenance import code_state
 from roar_lab.engine import Callback, EarlyStopping, ModelCheckpoint, Trainer, seed_everything
@@ -74,6 +82,8 @@ def train(cfg: DictConfig, run_dir: Path) -> dict[str, float]:
                 info.path for info in data.splits["test"]]), cache_path(run_dir, "test", False))
     scores["checkpoint"] = str(run_dir / "checkpoints" / f"{best}.ckpt")
     scores["code"] = code_state().as_dict()
+    scores["skipped_damaged"] = [str(episode.path) for episode in data.damaged]
+    report_skipped(data.damaged)
     if trainer.is_global_zero:
         write_json_atomic(run_dir / "scores.json", scores)
     return scores
@@ -92,7 +102,14 @@ def print_scores(scores: dict) -> None:
 @hydra.main(version_base="1.3", config_path=CONFIG_PATH, config_name="train")
 def main(cfg: DictConfig) -> float:
     run_dir = Path(HydraConfig.get().runtime.output_dir)
-    scores = train(cfg, run_dir)
+    try:
+        checked_config(cfg)
+    except ConfigError as error:
+        fail(error, 2)
+    try:
+        scores = train(cfg, run_dir)
+    except (TrainingDataError, DamagedEpisodesError) as error:
+        fail(error, 1)
     if int(os.environ.get("RANK", 0)) == 0:
         print(f"run folder: {run_dir}")
         print_scores(scores)
@@ -105,5 +122,21 @@ def objective(scores: dict) -> float:
     return float(scores.get("val/pr_auc", float("nan")))
 
 
+def fail(error: Exception, status: int) -> None:
+    print(f"error: {error}", file=sys.stderr)
+    sys.exit(status)
+
+
+def check_run_dir(argv: list[str]) -> None:
+    """A `hydra.run.dir=PATH` override that cannot be a folder is a usage error, before Hydra
+    starts (it would create the folder)."""
+    for argument in argv:
+        if argument.startswith("hydra.run.dir="):
+            problem = folder_path_problem(Path(argument.partition("=")[2]))
+            if problem:
+                fail(f"{argument}: {problem}", 2)
+
+
 if __name__ == "__main__":
+    check_run_dir(sys.argv[1:])
     main()

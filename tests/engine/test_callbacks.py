@@ -128,3 +128,10 @@ def test_callback_state_survives_a_checkpoint_round_trip(tmp_path):
                              ["callbacks"][stopper.state_key])
     assert restored.state_dict() == stopper.state_dict()
     assert isinstance(torch.tensor(restored.best_score), torch.Tensor)
+
+
+def test_a_monitor_that_is_nan_in_every_epoch_is_named_so(tmp_path):
+    checkpoint = ModelCheckpoint(monitor="val/pr_auc", mode="max")
+    with pytest.warns(UserWarning, match="'val/pr_auc' was NaN in every epoch, so no best.ckpt"):
+        make_trainer(tmp_path, max_epochs=2, callbacks=[checkpoint]).fit(
+            ScriptedScore([float("nan")] * 2), ToyData())

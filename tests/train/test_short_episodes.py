@@ -19,7 +19,7 @@ def test_an_episode_shorter_than_the_window_is_padded_and_masked(tiny_episodes):
                         f"data.window_stride={length}", "model=roar", "data.val_fraction=0.0")
     torch.manual_seed(0)
     data = datamodule_from_config(cfg, model_from_config(cfg))
-    data.setup("fit")
+    data.setup()  # the windows only: no validation split is asked for
     dataset = data.train_dataloader().dataset
     short = [i for i, window in enumerate(dataset.windows) if window.length < length]
     assert short and dataset.length == length

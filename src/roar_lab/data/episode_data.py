@@ -19,7 +19,9 @@ from roar_lab.data.feature_cache import FeatureCache, trunk_key
 from roar_lab.data.preprocess import PreprocessConfig
 from roar_lab.data.windows import (EpisodeInfo, RebalancedSampler, make_windows, read_episode_info,
                                    split_validation)
+from roar_lab.data.integrity import DamagedEpisode, usable_episodes
 from roar_lab.engine import DataModule, distributed
+from roar_lab.settings_checks import at_least, between
 
 
 @dataclass
@@ -38,7 +40,27 @@ class DataSettings:
     batch_size: int = 16  # windows per batch
     eval_chunk_length: int = 64  # frames per evaluation chunk (state carried across chunks)
     num_workers: int = 0
+    skip_damaged: bool = False  # go on without damaged episodes (listed at the end); else stop
     preprocess: PreprocessConfig = field(default_factory=PreprocessConfig)
+
+    def __post_init__(self):
+        for key in ("window_length", "window_stride", "batch_size", "eval_chunk_length"):
+            at_least(f"data.{key}", getattr(self, key), 1)
+        at_least("data.num_workers", self.num_workers, 0)
+        at_least("data.normal_per_anomalous", self.normal_per_anomalous, 0)
+        between("data.val_fraction", self.val_fraction, 0.0, 1.0)
+        between("data.colour_jitter_p", self.colour_jitter_p, 0.0, 1.0)
+
+
+class TrainingDataError(ValueError):
+    """Episodes that cannot train a model (no training or validation window, no positive label);
+    the message says which and why."""
+
+
+def episode_names(episodes: list[EpisodeInfo], shown: int = 5) -> str:
+    """The first `shown` episodes' file names, and how many more."""
+    names = ", ".join(info.path.name for info in episodes[:shown])
+    return names + (f" and {len(episodes) - shown} more" if len(episodes) > shown else "")
 
 
 class EpisodeDataModule(DataModule):
@@ -49,13 +71,17 @@ class EpisodeDataModule(DataModule):
         self.seed = seed
         self.splits: dict[str, list[EpisodeInfo]] = {}
         self.cache: FeatureCache | None = None
+        self.damaged: list[DamagedEpisode] = []  # left out (data.skip_damaged)
 
     def setup(self, stage: str | None = None) -> None:
+        """Read, check and split the episodes; for `fit`, refuse what cannot train."""
         if self.splits:
             return
         paths = list_episodes(self.settings.root)
         if not paths:
             raise FileNotFoundError(f"{self.settings.root}: no episodes (*.mcap)")
+        paths, self.damaged = usable_episodes(paths, self.settings.skip_damaged,
+                                              "data.skip_damaged=true")
         infos = [read_episode_info(path) for path in paths]
         unknown = [str(info.path) for info in infos if info.split not in ("train", "test")]
         if unknown:
@@ -66,8 +92,32 @@ class EpisodeDataModule(DataModule):
         self.splits = {"train": train, "val": val,
                        "test": [info for info in infos if info.split == "test"]}
         self.windows = make_windows(train, self.settings.window_length, self.settings.window_stride)
+        if stage == "fit":
+            self._check_trainable()
         if self.settings.feature_cache:
             self._build_cache()
+
+    def _check_trainable(self) -> None:
+        """Training windows, validation episodes and a positive failure label in both, or a
+        `TrainingDataError` saying which is missing."""
+        root, train, val = self.settings.root, self.splits["train"], self.splits["val"]
+        held_out = f"data.val_fraction={self.settings.val_fraction}"
+        if not self.windows:
+            raise TrainingDataError(
+                f"{root}: no training window: {len(train) + len(val)} episode(s) of split train, "
+                f"{len(val)} held out for validation ({held_out}), {len(train)} left to train on; "
+                f"training needs at least two training episodes")
+        if not val:
+            raise TrainingDataError(
+                f"{root}: no validation episode: {held_out} of {len(train)} training episode(s) "
+                f"holds none out; raise it or give more training episodes")
+        for split, episodes, consequence in (
+                ("training", train, "the model would never see a failure"),
+                ("validation", val, "validation PR-AUC would be undefined (NaN), so no best "
+                                    "checkpoint could be chosen")):
+            if not any(info.failure.any() for info in episodes):
+                raise TrainingDataError(f"{root}: no positive failure label in the {split} "
+                                        f"episodes ({episode_names(episodes)}): {consequence}")
 
     def _build_cache(self) -> None:
         if self.camera_trunk is None:

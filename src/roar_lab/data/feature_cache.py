@@ -7,7 +7,8 @@ and this module's version: new weights or pre-processing give a new folder, neve
 Each episode has `STEM.npy` (N, 64, 4, 5) float32 for its frames as recorded, and `STEM.flipped.npy`
 with a mask `STEM.flipped_mask.npy` for the mirrored frames that training asked for (only
 anomalous windows are flipped, so only their frames are computed). A `STEM.json` records the
-episode file's size and mtime: a changed episode is recomputed. Writes are atomic.
+episode file's size and mtime: a changed episode is recomputed. Writes are atomic. A STEM too long
+for the file system's names is cut and given a hash of the whole stem (`atomic.fitting_name`).
 
 Colour jitter changes the image before the trunk, so jittered training needs the online path; with
 the cache, training sees every frame without jitter (the trade-off is `data.feature_cache` and
@@ -24,11 +25,12 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from roar_lab.atomic import atomic_output, write_text_atomic
+from roar_lab.atomic import NAME_MAX_BYTES, atomic_output, fitting_name, write_text_atomic
 from roar_lab.data.episode import EpisodeReader
 from roar_lab.data.preprocess import PreprocessConfig, decode_rgb, flip_rgb, normalise_image
 
 CACHE_VERSION = "1"
+LONGEST_SUFFIX = ".flipped_mask.npy"
 
 
 def trunk_key(trunk: torch.nn.Module, config: PreprocessConfig) -> str:
@@ -59,7 +61,7 @@ class FeatureCache:
         self._arrays: dict[tuple[str, bool], np.ndarray] = {}
 
     def _paths(self, episode: Path) -> dict[str, Path]:
-        stem = episode.stem
+        stem = fitting_name(episode.stem, NAME_MAX_BYTES - len(LONGEST_SUFFIX))
         return {"plain": self.folder / f"{stem}.npy", "flipped": self.folder / f"{stem}.flipped.npy",
                 "mask": self.folder / f"{stem}.flipped_mask.npy", "info": self.folder / f"{stem}.json"}
 

@@ -31,6 +31,7 @@ class ModelCheckpoint(Callback):
         self.save_last = save_last
         self.best_score: float | None = None
         self.best_epoch: int | None = None
+        self.seen_monitor = False  # `monitor` was logged (NaN or not) in some epoch
 
     @property
     def state_key(self) -> str:
@@ -56,6 +57,7 @@ class ModelCheckpoint(Callback):
     def on_train_epoch_end(self, trainer, module) -> None:
         paths = []
         value = trainer.epoch_metrics.get(self.monitor) if self.monitor else None
+        self.seen_monitor = self.seen_monitor or value is not None
         if improves(value, self.best_score, self.mode):
             self.best_score, self.best_epoch = value, trainer.current_epoch
             paths.append(self.directory(trainer) / "best.ckpt")
@@ -66,5 +68,7 @@ class ModelCheckpoint(Callback):
 
     def on_fit_end(self, trainer, module) -> None:
         if self.monitor and self.best_score is None:
-            warnings.warn(f"ModelCheckpoint: {self.monitor!r} was never logged as an epoch metric, "
-                          "so no best.ckpt was written", stacklevel=2)
+            logged = "was NaN in every epoch" if self.seen_monitor else \
+                "was never logged as an epoch metric"
+            warnings.warn(f"ModelCheckpoint: {self.monitor!r} {logged}, so no best.ckpt was "
+                          "written", stacklevel=2)
