@@ -11,6 +11,12 @@ A message that cannot be used (an image that does not decode, a scan whose range
 its angles, a plan with no or non-finite poses) is skipped with a warning: its frame takes the
 message before, within the staleness bound, or is dropped. A topic of a type, encoding or scan
 geometry the converter cannot map (`sensors.py`) fails the input.
+
+Messages with outlier times are dropped with a warning (`timeline.py`), so the grid spans only the
+recording; where no message arrives for more than `timeline.GAP_NS`, an open autonomous run ends
+(without a failure) at the last message before the gap and a new one starts after it.
+Sidecars (`NAME.meta.json`, `NAME.truth.csv`) are read beside the bag; for a bag that is a symbolic
+link, beside the link, else beside its target, and a warning says which.
 """
 
 from __future__ import annotations
@@ -28,6 +34,7 @@ from data_tools.convert.common import (ConvertSettings, DraftEpisode, DraftFrame
                                        read_truth_csv, truth_row, write_draft)
 from data_tools.convert.publish import source_stem
 from data_tools.convert.sensors import AUTONOMOUS, MANUAL, ScanGeometry, decoder_for
+from data_tools.convert.timeline import GAP_NS, clock_text, recorded_messages
 
 SENSOR_KEYS = ("image", "scan", "plan")
 OPENERS = {"rosbag1": rosbag1.open_bag, "rosbag2": rosbag2.open_bag}
@@ -57,17 +64,35 @@ class BagConverter:
         """Convert one bag into episodes `PREFIX_NNN.mcap` in `folder`."""
         bag_path = Path(bag_path)
         report = SourceReport(source=str(bag_path))
-        sidecar = bag_path.with_name(source_stem(bag_path))
-        meta = read_meta_sidecar(sidecar.with_name(sidecar.name + ".meta.json"))
+        meta_file, truth_file = (find_sidecar(bag_path, suffix, report)
+                                 for suffix in (".meta.json", ".truth.csv"))
+        meta = read_meta_sidecar(meta_file) if meta_file else {}
         split = self.settings.split or meta.get("split", "unknown")
-        truth_file = sidecar.with_name(sidecar.name + ".truth.csv")
-        truth = read_truth_csv(truth_file, "stamp_ns") if truth_file.exists() else None
+        truth = read_truth_csv(truth_file, "stamp_ns") if truth_file else None
         run = _BagRun(self, bag_path, report, split, meta, truth, prefix, folder)
         try:
             run.convert()
         except InputError as error:
             raise InputError(f"{bag_path}: {error}") from None
         return report
+
+
+def find_sidecar(bag_path: Path, suffix: str, report: SourceReport) -> Path | None:
+    """The sidecar `NAME{suffix}` beside the bag; for a link, beside the link, else beside its
+    target (a warning says which, or that neither has it); None where there is none."""
+    places = [("the link", bag_path), ("its target", bag_path.resolve())] \
+        if bag_path.is_symlink() else [("the bag", bag_path)]
+    for where, place in places:
+        candidate = place.with_name(source_stem(place) + suffix)
+        if candidate.exists():
+            if bag_path.is_symlink():
+                report.warn("sidecar", f"{bag_path} is a link to {places[1][1]}: {candidate} "
+                                       f"read beside {where}")
+            return candidate
+    if bag_path.is_symlink():
+        report.warn("sidecar", f"{bag_path} is a link to {places[1][1]}: no *{suffix} beside "
+                               f"the link or its target")
+    return None
 
 
 class _BagRun:
@@ -95,8 +120,12 @@ class _BagRun:
                         for key, conns in connections.items() for conn in conns}
             last_time = None
             counts = dict.fromkeys(connections, 0)
-            for connection, time_ns, raw in reader.messages(
-                    connections=[c for conns in connections.values() for c in conns]):
+            messages = recorded_messages(
+                reader.messages(connections=[c for conns in connections.values() for c in conns]),
+                lambda message: self._drop_outlier(key_of[message[0].id], *message[:2]))
+            for connection, time_ns, raw in messages:
+                if last_time is not None and time_ns - last_time > GAP_NS:
+                    self._break_run(last_time, time_ns)
                 self._emit_frames_before(time_ns)
                 key = key_of[connection.id]
                 self._count_repeated_stamp(key, time_ns)
@@ -114,6 +143,24 @@ class _BagRun:
         for key, repeats in self.repeated_stamps.items():
             self.report.warn("timestamps", f"{self.bag_path}: {repeats} of {counts[key]} {key} "
                                            f"messages share the time of the {key} message before")
+
+    def _drop_outlier(self, key: str, connection, time_ns: int) -> None:
+        self.report.warn("outlier time", f"{self.bag_path}: {key} message on {connection.topic} "
+                                         f"at {clock_text(time_ns)} is more than "
+                                         f"{GAP_NS // 10**9} s from the rest of the recording: "
+                                         f"dropped")
+
+    def _break_run(self, last_ns: int, next_ns: int) -> None:
+        """No message from `last_ns` to `next_ns`: an open autonomous run ends at the last frame
+        before the gap, without a failure, and a new one starts after it."""
+        if self.segment is None:
+            return
+        self._emit_frames_before(last_ns + 1)
+        self._close_segment(failed=False)
+        self.report.warn("gap", f"{self.bag_path}: no message from {clock_text(last_ns)} to "
+                                f"{clock_text(next_ns)}: the autonomous run ends before the gap and "
+                                f"a new one starts after it")
+        self.segment = _Segment(start_ns=next_ns)
 
     def _count_repeated_stamp(self, key: str, time_ns: int) -> None:
         if self.last_stamp.get(key) == time_ns:
