@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from data_tools.convert.__main__ import main as convert_main
+from data_tools.ros_types import DEFAULT_TOPICS
 from hostile_logs import bytes_array, copy_bag, copy_paad, csv_rows, edit_csv_rows, replace_field
 from roar_lab.data.episode import EpisodeReader, list_episodes
 
@@ -284,6 +285,19 @@ def test_plans_without_finite_poses_and_one_timestamp_are_reported(tiny_bags, tm
                          lambda key, index, time_ns, message: (10**18, message))
     convert("rosbag1", "--out", tmp_path / "ep2", same_time)
     assert "share the time of the" in capsys.readouterr().err
+
+
+def test_a_camera_topic_of_another_message_type_fails_naming_topic_and_types(tiny_bags, tmp_path,
+                                                                             capsys):
+    plan_topic = DEFAULT_TOPICS["plan"]
+    bag = tiny_bags / TEST_BAG
+    assert convert("rosbag1", "--out", tmp_path / "ep", "--topics", f"image={plan_topic}",
+                   bag) == 1
+    err = capsys.readouterr().err
+    assert f"FAILED {bag}: " in err
+    assert (f"{plan_topic}: image topic has type geometry_msgs/msg/PoseArray; expected "
+            f"sensor_msgs/msg/CompressedImage or sensor_msgs/msg/Image") in err
+    assert not list_episodes(tmp_path / "ep")
 
 
 def test_paad_labels_other_than_0_and_1_drop_their_frame(tiny_paad, tmp_path, capsys):
