@@ -23,7 +23,7 @@ from data_tools.convert.profile import RobotProfile, load_profile
 from data_tools.convert.publish import (SourceJob, episode_prefixes, name_clashes,
                                         remove_stale_staging)
 from data_tools.ros_types import DEFAULT_TOPICS, ROS2_DISTROS
-from roar_lab.argtypes import non_negative_float, positive_float, positive_int
+from roar_lab.argtypes import non_negative_float, output_folder, positive_float, positive_int
 from roar_lab.atomic import remove_stale_temporaries
 from roar_lab.batch import run_batch
 from roar_lab.label.labeller import add_threshold_arguments, thresholds_from_args
@@ -65,7 +65,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(prog="python -m data_tools.convert", description=__doc__)
     parser.add_argument("inputs", nargs="+", type=Path, help="raw logs or folders of them")
     parser.add_argument("--format", required=True, choices=sorted(FORMATS))
-    parser.add_argument("--out", required=True, type=Path, help="folder for the episodes")
+    parser.add_argument("--out", required=True, type=output_folder,
+                        help="folder for the episodes")
     parser.add_argument("--split", default=None,
                         help="split recorded in each episode (default: from the log's sidecar "
                              "or the PAAD CSV's name)")

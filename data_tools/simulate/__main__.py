@@ -5,9 +5,8 @@ from __future__ import annotations
 import argparse
 import logging
 import sys
-from pathlib import Path
 
-from roar_lab.argtypes import positive_int
+from roar_lab.argtypes import output_folder, positive_int
 
 from .generate import FORMATS, IMAGE_KINDS, OutputConflict, generate
 from .presets import PRESETS
@@ -30,7 +29,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                              "paad: OUT/train_set and OUT/test_set in the PAAD release layout")
     parser.add_argument("--images", choices=IMAGE_KINDS, default="compressed",
                         help="rosbag2: JPEG CompressedImage (default) or raw rgb8 Image")
-    parser.add_argument("--out", type=Path, required=True, help="output folder")
+    parser.add_argument("--out", type=output_folder, required=True, help="output folder")
     parser.add_argument("--overwrite", action="store_true",
                         help="replace what an earlier run wrote to OUT (without it, a run with the "
                              "same settings resumes and one with other settings is refused)")

@@ -2,7 +2,9 @@
 
 `type=positive_float` and friends make argparse print `argument --rate-hz: ...` and exit with
 status 2 instead of accepting NaN, a negative rate or a zero horizon and failing (or hanging) later;
-`type=output_file` does the same for an output that could never be written, before any work.
+`type=output_file` and `type=output_folder` do the same for an output file or folder that could
+never be written (a folder where a file goes or the reverse, a read-only or unwritable place),
+before any work.
 """
 
 from __future__ import annotations
@@ -95,8 +97,15 @@ def _creation_problem(path: Path, folder: Path) -> str | None:
 
 
 def output_file(text: str) -> Path:
-    path = Path(text)
-    problem = output_path_problem(path)
+    return _usable(Path(text), output_path_problem)
+
+
+def output_folder(text: str) -> Path:
+    return _usable(Path(text), folder_path_problem)
+
+
+def _usable(path: Path, problem_of) -> Path:
+    problem = problem_of(path)
     if problem:
         raise argparse.ArgumentTypeError(problem)
     return path

@@ -3,7 +3,8 @@
 Scores a trained model: the best-F1 threshold on the validation split (carved from the training
 episodes as in training), then on the test split PR-AUC, F1 at 0.5 and F1 at that threshold.
 Recurrent models run whole episodes in order from a zero state. Prints `pr_auc: <value>` and
-`f1: <value>` and writes all scores to a JSON file.
+`f1: <value>` and writes all scores to a JSON file; an `out=` that could not be written (a folder,
+an unwritable place) is a usage error (exit 2) before any work.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ import hydra
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
+from roar_lab.argtypes import output_path_problem
 from roar_lab.atomic import write_json_atomic
 from roar_lab.build import datamodule_from_config
 from roar_lab.configs import CONFIG_PATH
@@ -53,6 +55,10 @@ def evaluate(checkpoint: str | Path, data_root: str | None = None, reset_state: 
 
 @hydra.main(version_base="1.3", config_path=CONFIG_PATH, config_name="evaluate")
 def main(cfg: DictConfig) -> None:
+    problem = output_path_problem(Path(cfg.out)) if cfg.out else None
+    if problem:
+        print(f"error: out={cfg.out}: {problem}", file=sys.stderr)
+        sys.exit(2)
     scores = evaluate(cfg.checkpoint, cfg.data.root, cfg.reset_state, cfg.device)
     checkpoint = Path(scores["checkpoint"])
     default_name = "evaluation_reset_state.json" if cfg.reset_state else "evaluation.json"

@@ -28,7 +28,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from roar_lab.argtypes import non_negative_int, positive_float, positive_int, probability
+from roar_lab.argtypes import (non_negative_int, output_file, positive_float, positive_int,
+                               probability)
 from roar_lab.atomic import write_json_atomic
 from roar_lab.data.episode import EpisodeReader, episodes_of_split
 from roar_lab.data.preprocess import PreprocessConfig, colour_jitter, decode_rgb, normalise_image
@@ -251,7 +252,8 @@ def describe(summary: dict) -> str:
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="python -m roar_lab.pretrain", description=__doc__)
     parser.add_argument("--episodes", type=Path, required=True)
-    parser.add_argument("--out", type=Path, required=True, help="trunk weights file to write")
+    parser.add_argument("--out", type=output_file, required=True,
+                        help="trunk weights file to write")
     parser.add_argument("--steps", type=non_negative_int, default=1200)
     parser.add_argument("--batch-size", type=positive_int, default=16)
     parser.add_argument("--lr", type=positive_float, default=0.001,

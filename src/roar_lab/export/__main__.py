@@ -20,7 +20,7 @@ from pathlib import Path
 
 import torch
 
-from roar_lab.argtypes import positive_int
+from roar_lab.argtypes import output_file, positive_int
 from roar_lab.build import data_settings
 from roar_lab.data.episode import list_episodes
 from roar_lab.detect.detector import DetectorConfig
@@ -41,7 +41,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("checkpoint", type=Path, help="a checkpoint (.ckpt) or a run folder")
     parser.add_argument("--format", required=True, choices=FORMATS)
-    parser.add_argument("--out", required=True, type=Path, help="the file to write")
+    parser.add_argument("--out", required=True, type=output_file, help="the file to write")
     parser.add_argument("--precision", default="fp32", choices=PRECISIONS)
     parser.add_argument("--calibration", type=Path, nargs="+", default=None,
                         help="episode files or folders whose frames calibrate int8")
