@@ -1,7 +1,8 @@
 """One input's episodes appear together or not at all, never over another input's, and re-runs
 skip only what was converted with the same settings.
 
-Episodes are named after their input (`episode_prefixes`). A job converts its input into a
+Episodes are named after their input (`episode_prefixes`), a name too long for the file system
+(with the episode number, suffix and a temporary's additions) cut and given a hash of the whole. A job converts its input into a
 private staging folder (`OUT/.staging-PID-KEY`). When the input
 yielded episodes, its manifest (`OUT/.manifests/STEM-KEY.json`) is written in the state
 `publishing`, the staged files are renamed into OUT, episodes of an earlier conversion that this
@@ -21,13 +22,16 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Any, Callable
 
-from roar_lab.atomic import process_alive, write_text_atomic
+from roar_lab.atomic import (NAME_MAX_BYTES, TEMPORARY_EXTRA_BYTES, fitting_name, process_alive,
+                             write_text_atomic)
 from roar_lab.data.episode import EpisodeReader
 
 from data_tools.convert.common import ConvertSettings, SourceReport
 
 STAGING_PREFIX = ".staging-"
 NAME_SEPARATOR = "__"  # between the folders of an input's path in its episodes' names
+NAME_BYTES = NAME_MAX_BYTES - TEMPORARY_EXTRA_BYTES  # the longest name whose temporary fits
+PREFIX_BYTES = NAME_BYTES - len("_00000.mcap")  # the longest prefix of an episode's name
 
 
 class EpisodeNameCollision(ValueError):
@@ -48,14 +52,14 @@ def episode_prefixes(sources: list[Path]) -> dict[Path, str]:
     prefixes = {}
     for stem, group in by_stem.items():
         if len(group) == 1:
-            prefixes[group[0]] = stem
+            prefixes[group[0]] = fitting_name(stem, PREFIX_BYTES)
             continue
         resolved = [source.resolve() for source in group]
         root = Path(os.path.commonpath([path.parent for path in resolved]))
         for source, path in zip(group, resolved):
             relative = path.relative_to(root)
-            prefixes[source] = NAME_SEPARATOR.join(
-                (*relative.parent.parts, source_stem(source)))
+            prefixes[source] = fitting_name(NAME_SEPARATOR.join(
+                (*relative.parent.parts, source_stem(source))), PREFIX_BYTES)
     return prefixes
 
 
@@ -86,7 +90,8 @@ def _key(source: Path) -> str:
 
 
 def manifest_path(source: Path, out_dir: Path) -> Path:
-    return out_dir / ".manifests" / f"{source_stem(source)}-{_key(source)}.json"
+    return out_dir / ".manifests" / fitting_name(f"{source_stem(source)}-{_key(source)}.json",
+                                                NAME_BYTES)
 
 
 def _fingerprint(source: Path) -> dict[str, Any]:

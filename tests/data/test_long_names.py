@@ -1,10 +1,11 @@
-"""Names derived from an episode's stay within the file system's 255-byte limit."""
+"""Names derived from an input's or an episode's stay within the file system's 255-byte limit."""
 
 import os
 
 import numpy as np
 import torch
 
+from data_tools.convert.publish import episode_prefixes, manifest_path
 from roar_lab.atomic import NAME_MAX_BYTES, fitting_name, remove_stale_temporaries, temporary_path
 from roar_lab.data.feature_cache import FeatureCache
 from roar_lab.data.preprocess import PreprocessConfig
@@ -36,3 +37,17 @@ def test_an_episode_with_a_long_name_gets_its_cache_and_temporaries(tmp_path):
     temporary.with_name(temporary.name.replace(f".{os.getpid()}.", f".{dead_pid}.")
                         ).write_bytes(b"left by a killed run")
     assert len(remove_stale_temporaries(tmp_path, episode.name)) == 1
+
+
+def test_an_input_with_a_long_name_gets_episode_and_manifest_names_that_fit(tmp_path):
+    long_stem = "field_" + "y" * 245  # 251 bytes: STEM.bag is a legal name, STEM_000.mcap is not
+    bags = [tmp_path / "a" / f"{long_stem}.bag", tmp_path / "b" / f"{long_stem}.bag",
+            tmp_path / f"{long_stem[:-1]}z.bag"]
+    prefixes = episode_prefixes(bags)
+    assert len(set(prefixes.values())) == 3
+    for bag, prefix in prefixes.items():
+        episode = tmp_path / f"{prefix}_0000.mcap"
+        assert len(temporary_path(episode).name.encode()) <= NAME_MAX_BYTES
+        manifest = manifest_path(bag, tmp_path)
+        assert len(temporary_path(manifest).name.encode()) <= NAME_MAX_BYTES
+    assert prefixes[bags[0]].startswith("a__field_yyy")
