@@ -13,7 +13,7 @@ message before, within the staleness bound, or is dropped. A topic of a type, en
 geometry the converter cannot map (`sensors.py`) fails the input.
 
 Messages with outlier times are dropped with a warning (`timeline.py`), so the grid spans only the
-recording; where no message arrives for more than `timeline.GAP_NS`, an open autonomous run ends
+recording; where no message arrives for more than the profile's `gap_s`, an open autonomous run ends
 (without a failure) at the last message before the gap and a new one starts after it.
 Sidecars (`NAME.meta.json`, `NAME.truth.csv`) are read beside the bag; for a bag that is a symbolic
 link, beside the link, else beside its target, and a warning says which.
@@ -34,7 +34,7 @@ from data_tools.convert.common import (ConvertSettings, DraftEpisode, DraftFrame
                                        read_truth_csv, truth_row, write_draft)
 from data_tools.convert.publish import source_stem
 from data_tools.convert.sensors import AUTONOMOUS, MANUAL, ScanGeometry, decoder_for
-from data_tools.convert.timeline import GAP_NS, clock_text, recorded_messages
+from data_tools.convert.timeline import clock_text, recorded_messages
 
 SENSOR_KEYS = ("image", "scan", "plan")
 OPENERS = {"rosbag1": rosbag1.open_bag, "rosbag2": rosbag2.open_bag}
@@ -59,6 +59,7 @@ class BagConverter:
         self.topics = profile.topics
         self.period_ns = int(round(1e9 / profile.rate_hz))
         self.staleness_ns = int(profile.staleness_s * 1e9)
+        self.gap_ns = int(profile.gap_s * 1e9)
 
     def __call__(self, bag_path: Path, prefix: str, folder: Path) -> SourceReport:
         """Convert one bag into episodes `PREFIX_NNN.mcap` in `folder`."""
@@ -122,9 +123,10 @@ class _BagRun:
             counts = dict.fromkeys(connections, 0)
             messages = recorded_messages(
                 reader.messages(connections=[c for conns in connections.values() for c in conns]),
-                lambda message: self._drop_outlier(key_of[message[0].id], *message[:2]))
+                lambda message: self._drop_outlier(key_of[message[0].id], *message[:2]),
+                self.converter.gap_ns, self.settings.profile.min_stretch_messages)
             for connection, time_ns, raw in messages:
-                if last_time is not None and time_ns - last_time > GAP_NS:
+                if last_time is not None and time_ns - last_time > self.converter.gap_ns:
                     self._break_run(last_time, time_ns)
                 self._emit_frames_before(time_ns)
                 key = key_of[connection.id]
@@ -147,7 +149,7 @@ class _BagRun:
     def _drop_outlier(self, key: str, connection, time_ns: int) -> None:
         self.report.warn("outlier time", f"{self.bag_path}: {key} message on {connection.topic} "
                                          f"at {clock_text(time_ns)} is more than "
-                                         f"{GAP_NS // 10**9} s from the rest of the recording: "
+                                         f"{self.settings.profile.gap_s:g} s from the rest of the recording: "
                                          f"dropped")
 
     def _break_run(self, last_ns: int, next_ns: int) -> None:

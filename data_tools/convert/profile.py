@@ -44,6 +44,8 @@ class RobotProfile:
     autonomous_value: int | None = None  # for an integer std_msgs autonomy topic
     rate_hz: float = 3.0  # frame rate of the episodes (PAAD reference)
     staleness_s: float = 0.5  # a frame whose inputs are older than this is dropped
+    gap_s: float = 60.0  # silence on every mapped topic that ends a stretch of the recording
+    min_stretch_messages: int = 10  # a shorter stretch is a clock glitch: its messages dropped
     ros_distro: str = "humble"  # types for ROS 2 bags that do not carry their definitions
     jpeg_quality: int = 95  # when an image that is not JPEG is encoded for the episode
     lidar_upside_down: bool = False  # mounted upside down: beam angles are mirrored
@@ -69,6 +71,11 @@ def check_profile(profile: RobotProfile, where: str) -> RobotProfile:
         problems.append(f"rate_hz must be greater than 0, got {profile.rate_hz}")
     if not (math.isfinite(profile.staleness_s) and profile.staleness_s >= 0):
         problems.append(f"staleness_s must be 0 or more, got {profile.staleness_s}")
+    if not (math.isfinite(profile.gap_s) and profile.gap_s > 0):
+        problems.append(f"gap_s must be greater than 0, got {profile.gap_s}")
+    if profile.min_stretch_messages < 1:
+        problems.append(f"min_stretch_messages must be 1 or more, got "
+                        f"{profile.min_stretch_messages}")
     if not 1 <= profile.jpeg_quality <= 100:
         problems.append(f"jpeg_quality must be 1..100, got {profile.jpeg_quality}")
     if profile.ros_distro not in ROS2_DISTROS:
@@ -104,13 +111,14 @@ def load_profile(path: Path) -> RobotProfile:
 def _field_value(name: str, value: Any, path: Path) -> Any:
     expected = {"robot": str, "ros_distro": str, "topics": dict, "frames": dict,
                 "lidar_upside_down": bool, "jpeg_quality": int, "autonomous_value": (int, type(None)),
-                "rate_hz": (int, float), "staleness_s": (int, float)}[name]
+                "rate_hz": (int, float), "staleness_s": (int, float), "gap_s": (int, float),
+                "min_stretch_messages": int}[name]
     if not isinstance(value, expected) or (isinstance(value, bool) and expected is not bool):
         raise ValueError(f"{path}: field {name} has the wrong type ({value!r})")
     if name == "frames":
         return {**RobotProfile().frames, **{sensor: _sensor_frame(sensor, spec, path)
                                             for sensor, spec in value.items()}}
-    return float(value) if name in ("rate_hz", "staleness_s") else value
+    return float(value) if name in ("rate_hz", "staleness_s", "gap_s") else value
 
 
 def _sensor_frame(sensor: str, spec: Any, path: Path) -> SensorFrame:

@@ -1,11 +1,12 @@
 """The extent of a bag's recording, on its receive-time clock: messages with outlier times left out.
 
-The mapped topics' messages, in time order, fall into stretches separated by more than GAP_NS in
-which no message arrives. A stretch of fewer than MIN_STRETCH messages (a clock glitch: a time in
+The mapped topics' messages, in time order, fall into stretches separated by more than `gap_ns` in
+which no message arrives. A stretch of fewer than `min_stretch` messages (a clock glitch: a time in
 2100, at 0 or 1 ns, a day before or after the rest) is not part of the recording when the bag has a
 longer stretch: its messages are dropped, each reported with its topic and time. The converter's
 frame grid then never reaches an outlier, and a gap between two real stretches ends the
-autonomous run before it (`bag.py`).
+autonomous run before it (`bag.py`). Both limits are the robot profile's (`gap_s`,
+`min_stretch_messages`).
 """
 
 from __future__ import annotations
@@ -13,22 +14,19 @@ from __future__ import annotations
 from datetime import datetime, timezone
 from typing import Callable, Iterable, Iterator, TypeVar
 
-GAP_NS = 60 * 10**9  # silence on every mapped topic that separates two stretches
-MIN_STRETCH = 10  # messages in the shortest stretch that is part of the recording
-
 Message = TypeVar("Message", bound=tuple)  # (connection, time_ns, ...), as AnyReader yields
 
 
-def recorded_messages(messages: Iterable[Message],
-                      drop: Callable[[Message], None]) -> Iterator[Message]:
-    """`messages` (time-ordered, the time at index 1) without those of short stretches, each
-    passed to `drop`; a bag with no stretch of MIN_STRETCH messages keeps them all."""
+def recorded_messages(messages: Iterable[Message], drop: Callable[[Message], None], gap_ns: int,
+                      min_stretch: int) -> Iterator[Message]:
+    """`messages` (time-ordered, the time at index 1) without those of stretches shorter than
+    `min_stretch`, each passed to `drop`; a bag with no stretch that long keeps them all."""
     held: list[Message] = []  # short stretches, until a long one shows they are outliers
     stretch: list[Message] = []  # the current stretch, while it is short
     recorded = long_stretch = False
     last_ns = None
     for message in messages:
-        if last_ns is not None and message[1] - last_ns > GAP_NS:
+        if last_ns is not None and message[1] - last_ns > gap_ns:
             held.extend([] if long_stretch else stretch)
             stretch, long_stretch = [], False
             if recorded:
@@ -38,7 +36,7 @@ def recorded_messages(messages: Iterable[Message],
             yield message
             continue
         stretch.append(message)
-        if len(stretch) >= MIN_STRETCH:
+        if len(stretch) >= min_stretch:
             _drop_all(held, drop)
             yield from stretch
             stretch, recorded, long_stretch = [], True, True

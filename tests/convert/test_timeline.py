@@ -13,13 +13,16 @@ import pytest
 from rosbags.highlevel import AnyReader
 
 from data_tools.convert.__main__ import main as convert_main
-from data_tools.convert.timeline import GAP_NS, MIN_STRETCH, clock_text, recorded_messages
+from data_tools.convert.profile import RobotProfile, load_profile
+from data_tools.convert.timeline import clock_text, recorded_messages
 from hostile_logs import KEY_OF_TOPIC, copy_bag
 from roar_lab.data.episode import EpisodeReader, list_episodes
 
 TEST_BAG = "test/test_field0_row00.bag"
 YEAR_2100_NS = 4_102_444_800 * 10**9
 DAY_NS = 86_400 * 10**9
+GAP_NS = int(RobotProfile().gap_s * 10**9)
+MIN_STRETCH = RobotProfile().min_stretch_messages
 
 
 def convert(*args) -> int:
@@ -55,7 +58,7 @@ def messages(bag) -> list[tuple[str, int]]:
 def kept(times: list[int]) -> tuple[list[int], list[int]]:
     dropped = []
     times_kept = [message[1] for message in recorded_messages([(None, t) for t in times],
-                                                              dropped.append)]
+                                                              dropped.append, GAP_NS, MIN_STRETCH)]
     return times_kept, [message[1] for message in dropped]
 
 
@@ -173,3 +176,19 @@ def test_a_symlinked_bag_reads_its_sidecar_beside_the_link_then_its_target(tiny_
     assert convert("--out", tmp_path / "c", link) == 0
     assert split_of(tmp_path / "c") == {"unknown"}
     assert "no *.meta.json beside the link or its target" in capsys.readouterr().err
+
+
+def test_the_robot_profile_sets_the_recordings_limits(tmp_path):
+    profile_path = tmp_path / "robot.yaml"
+    profile_path.write_text("gap_s: 5\nmin_stretch_messages: 3\n")
+    profile = load_profile(profile_path)
+    assert (profile.gap_s, profile.min_stretch_messages) == (5.0, 3)
+    recording = [10**18 + step * 10**8 for step in range(3)]
+    late = recording[-1] + 6 * 10**9
+    dropped = []
+    assert [m[1] for m in recorded_messages([(None, t) for t in recording + [late]],
+                                            dropped.append, 5 * 10**9, 3)] == recording
+    assert [m[1] for m in dropped] == [late]
+    profile_path.write_text("gap_s: 0\n")
+    with pytest.raises(ValueError, match="gap_s must be greater than 0"):
+        load_profile(profile_path)
