@@ -1,6 +1,6 @@
 """Figures that check the simulator: determinism, label rates, labeller, difficulty.
 
-    python experiments/simulator_report.py --preset demo --format rosbag1 --work /tmp/simreport
+    python experiments/simulator_report.py --preset demo --format rosbag1 --work DIR
 
 1. Determinism: the tiny preset twice with seed 0 (byte-identical?) and once with seed 1.
 2. The preset is simulated, converted with `python -m data_tools.convert` (which labels occlusion)

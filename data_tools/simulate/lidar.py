@@ -25,6 +25,16 @@ RANGE_NOISE_M = 0.012
 DROPOUT_RATE = 0.003  # beams on a surface whose echo is too weak: the sensor reports 0
 BEAM_ANGLES = ANGLE_MIN + np.arange(N_BEAMS) * ANGLE_INCREMENT
 CENTRE_BEAMS = np.abs(BEAM_ANGLES) <= np.radians(107.5) + 1e-9  # paper: the centre 215 degrees
+BEAMS_PER_TURN = 1440  # 0.25 degree steps over 360 degrees: the beam-to-beam time is a 1/1440 turn
+
+
+def scan_fields(ranges: np.ndarray) -> dict:
+    """A `sensor_msgs/LaserScan`'s fields but its header (the same in ROS 1 and ROS 2)."""
+    return dict(angle_min=float(ANGLE_MIN), angle_max=float(ANGLE_MAX),
+                angle_increment=float(ANGLE_INCREMENT),
+                time_increment=SCAN_TIME_S / BEAMS_PER_TURN, scan_time=SCAN_TIME_S,
+                range_min=RANGE_MIN_M, range_max=RANGE_MAX_M,
+                ranges=ranges.astype(np.float32), intensities=np.zeros(0, dtype=np.float32))
 WINDOW_BEHIND_M, WINDOW_AHEAD_M = 4.0, RANGE_MAX_M
 
 

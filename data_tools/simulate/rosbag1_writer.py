@@ -62,12 +62,7 @@ class BagMessages:
 
     def scan(self, stamp_ns: int, ranges: np.ndarray):
         return self.types[TOPIC_MSGTYPES["scan"]](
-            header=self.header("scan", stamp_ns),
-            angle_min=float(lidar.ANGLE_MIN), angle_max=float(lidar.ANGLE_MAX),
-            angle_increment=float(lidar.ANGLE_INCREMENT),
-            time_increment=lidar.SCAN_TIME_S / 1440, scan_time=lidar.SCAN_TIME_S,
-            range_min=lidar.RANGE_MIN_M, range_max=lidar.RANGE_MAX_M,
-            ranges=ranges.astype(np.float32), intensities=np.zeros(0, dtype=np.float32))
+            header=self.header("scan", stamp_ns), **lidar.scan_fields(ranges))
 
     def plan(self, stamp_ns: int, poses: np.ndarray):
         t = self.types
