@@ -5,7 +5,7 @@
     python experiments/publish_results.py --check experiments/results/cpu
 
 Copies the tables (`*.md`, `*.csv`: every run's scores and Table II's timed steps among them),
-the figures (`*.png`), the bootstrap draws (`*_bootstrap.npz`) and `scale.json`, not runs, data
+the figures (`*.png`), the bootstrap draws (`*_bootstrap.csv`) and `scale.json`, not runs, data
 or recordings, and writes `DEST/README.md`: every table's markdown, in recipe order, with its
 figures, exactly as the recipes wrote them. `--readme` also puts that text between the file's
 `<!-- results:begin -->` and `<!-- results:end -->` markers (figure links relative to that file).
@@ -62,7 +62,7 @@ def check(folder: Path) -> int:
 
 
 def is_published(path: Path) -> bool:
-    return path.suffix in (".md", ".csv", ".png") or path.name.endswith("_bootstrap.npz") \
+    return path.suffix in (".md", ".csv", ".png") \
         or path.name == SCALE_FILE
 
 

@@ -11,7 +11,7 @@ from roar_lab.experiments import table1, table3
 from roar_lab.experiments.aggregate import best_record, summarise
 from roar_lab.experiments.names import MODEL_ORDER
 from roar_lab.experiments.runs import RunKey, read_runs
-from roar_lab.experiments.report import read_csv_rows
+from roar_lab.experiments.report import read_csv_rows, read_draws, save_draws
 from roar_lab.experiments.scale import load_scale
 from roar_lab.experiments.workspace import Workspace
 
@@ -89,7 +89,7 @@ def test_table1_from_run_folders_in_the_papers_layout(tmp_path):
     workspace = workspace_with_runs(tmp_path, MODEL_ORDER, ["none"])
     written = table1.run(workspace)  # every run is finished: nothing is trained
     assert {path.name for path in written} == {"table1.md", "table1.csv", "table1_runs.md",
-                                               "table1_runs.csv", "table1_bootstrap.npz",
+                                               "table1_runs.csv", "table1_bootstrap.csv",
                                                "table1_pr_curves.png"}
     rows = read_csv(tmp_path / "table1.csv")
     assert [row["Model"] for row in rows] == ["CNN-LSTM", "IO-ROAR", "NMFNet", "Graph Fusion",
@@ -109,10 +109,10 @@ def test_table1_from_run_folders_in_the_papers_layout(tmp_path):
     markdown = (tmp_path / "table1.md").read_text()
     assert "| ROAR | Multi-Modal | Reference (GBM) | 0.605 | [" in markdown and "| 0.610 | 0.305 |" in markdown
     assert "bootstrap over test episodes and seeds" in markdown
-    with np.load(tmp_path / "table1_bootstrap.npz") as draws:
-        for key in ("", "|test episodes", "|seeds"):
-            assert draws[f"ROAR|Average PR-AUC{key}"].shape == (workspace.scale.bootstrap_draws,)
-        assert draws["ROAR|sizes"][1] == 2  # two seeds
+    draws = read_draws(tmp_path, "table1")
+    for key in ("", "|test episodes", "|seeds"):
+        assert draws[f"ROAR|Average PR-AUC{key}"].shape == (workspace.scale.bootstrap_draws,)
+    assert draws["ROAR|sizes"][1] == 2  # two seeds
     assert "smoke scale" in markdown and "Machine:" in markdown
     assert (tmp_path / "table1_pr_curves.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
@@ -158,7 +158,7 @@ def test_claims_with_bootstrap_draws_are_paired_and_can_be_unresolved(tmp_path):
         "Fixed Occlusion,0.56,0.7\nROAR,0.55,0.65\n")
     rng = np.random.default_rng(0)
     shared = rng.normal(0.5, 0.05, 1000)  # what every row's draw shares: the drawn episodes
-    np.savez(tmp_path / "table3_bootstrap.npz", **{
+    save_draws(tmp_path, "table3", {
         "ROAR|Average PR-AUC": shared + 0.05,
         "No State|Average PR-AUC": shared + rng.normal(0.0, 0.005, 1000),  # below ROAR
         "No Occlusion|Average PR-AUC": shared - 0.1,
@@ -189,7 +189,7 @@ def test_the_sizing_projects_the_spread_of_each_pair_to_other_sizes(tmp_path):
         draws[f"{row}|Average PR-AUC|test episodes"] = shared_episodes + rng.normal(0, 0.01, 1000)
         draws[f"{row}|Average PR-AUC|seeds"] = shared_seeds + rng.normal(0, seed_noise, 1000)
         draws[f"{row}|sizes"] = np.array([24, 3])
-    np.savez(tmp_path / "table3_bootstrap.npz", **draws)
+    save_draws(tmp_path, "table3", draws)
     summary.run(Workspace(tmp_path, load_scale("smoke")))
     resolution, = read_csv(tmp_path / "resolution.csv")
     assert (resolution["Test episodes"], resolution["Seeds"]) == ("24", "3")
@@ -234,3 +234,13 @@ def test_the_reference_row_is_not_one_of_the_models_a_claim_ranks(tmp_path):
     claims = {row["Claim"]: row for row in read_csv(tmp_path / "summary.csv")}
     highest = claims["ROAR has the highest average PR-AUC of the six models"]
     assert highest["Holds here"] == "holds" and "Reference" not in highest["Numbers"]
+
+
+def test_saved_draws_read_back_exactly_as_text(tmp_path):
+    draws = {"ROAR|Average PR-AUC": np.array([0.1 + 0.2, np.nan, 1e-17, 2.0 / 3.0]),
+             "ROAR|sizes": np.array([24, 3])}
+    path = save_draws(tmp_path, "table9", draws, ["Scale `smoke`"])
+    assert path.name == "table9_bootstrap.csv" and path.read_text().startswith("# Scale `smoke`\n")
+    restored = read_draws(tmp_path, "table9")
+    assert restored["ROAR|sizes"].dtype == np.int64 and list(restored["ROAR|sizes"]) == [24, 3]
+    np.testing.assert_array_equal(restored["ROAR|Average PR-AUC"], draws["ROAR|Average PR-AUC"])

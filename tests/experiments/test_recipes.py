@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from roar_lab.experiments.runs import RunKey, RunsFailed, ensure_runs, read_runs
-from roar_lab.experiments.report import read_csv_provenance, read_csv_rows, read_draws
+from roar_lab.experiments.report import read_csv_provenance, read_csv_rows, read_draws, save_draws
 from roar_lab.experiments.scale import load_scale
 from roar_lab.experiments.workspace import Workspace
 
@@ -149,7 +149,7 @@ def published(smoke_out, tmp_path_factory):
 
 
 def test_the_published_copy_recomputes_every_interval_and_claim(published):
-    assert {"table1_runs.csv", "table1_bootstrap.npz", "table2_timings.csv", "fig5_runs.csv",
+    assert {"table1_runs.csv", "table1_bootstrap.csv", "table2_timings.csv", "fig5_runs.csv",
             "occlusion_runs.csv", "scale.json"} <= {path.name for path in published.iterdir()}
     result = publish("--check", str(published))
     assert result.returncode == 0, result.stdout + result.stderr
@@ -172,10 +172,9 @@ def test_a_changed_number_fails_the_check_naming_it(published, tmp_path):
 def test_a_changed_draw_fails_the_check_of_its_interval(published, tmp_path):
     tampered = tmp_path / "tampered"
     shutil.copytree(published, tampered)
-    with np.load(tampered / "table3_bootstrap.npz") as stored:
-        draws = {key: stored[key] for key in stored.files}
+    draws = read_draws(tampered, "table3")
     draws["ROAR|Average PR-AUC"] = draws["ROAR|Average PR-AUC"] + 0.5
-    np.savez(tampered / "table3_bootstrap.npz", **draws)
+    save_draws(tampered, "table3", draws, read_csv_provenance(tampered / "table3_bootstrap.csv"))
     result = publish("--check", str(tampered))
     assert result.returncode == 1 and "table3.csv: row 'ROAR', column 'Average PR-AUC 95% CI'" \
         in result.stderr
@@ -192,8 +191,8 @@ def test_every_result_file_says_where_it_comes_from(smoke_out):
         if path.suffix in (".md", ".csv"):
             assert str(smoke_out) not in path.read_text(), path
     assert read_csv_provenance(smoke_out / "table1.csv")[0].startswith("Scale `smoke`")
-    with np.load(smoke_out / "table1_bootstrap.npz") as stored:
-        assert any("Packages: roar_lab" in line for line in stored["provenance"])
+    assert any("Packages: roar_lab" in line
+               for line in read_csv_provenance(smoke_out / "table1_bootstrap.csv"))
     assert b"Simulator: version 3" in (smoke_out / "fig5.png").read_bytes()
 
 

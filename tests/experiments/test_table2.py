@@ -7,7 +7,7 @@ import pytest
 
 from roar_lab.eval.bootstrap import format_interval, interval
 from roar_lab.experiments import table2
-from roar_lab.experiments.report import read_csv_rows
+from roar_lab.experiments.report import read_csv_rows, read_draws
 from roar_lab.experiments.scale import load_scale
 from roar_lab.experiments.workspace import Workspace
 
@@ -100,9 +100,8 @@ def test_the_table_is_recomputed_from_the_timings_file(fake_table):
         assert float(row[table2.TIME_COLUMN]) == median
         assert row["Inference time 95% CI"] == format_interval(low, high)
         assert low <= median <= high
-    with np.load(fake_table.root / "table2_bootstrap.npz") as saved:
-        difference = (saved[f"Graph Fusion|{table2.TIME_COLUMN}"]
-                      - saved[f"ROAR|{table2.TIME_COLUMN}"])
+    saved = read_draws(fake_table.root, "table2")
+    difference = saved[f"Graph Fusion|{table2.TIME_COLUMN}"] - saved[f"ROAR|{table2.TIME_COLUMN}"]
     np.testing.assert_array_equal(difference, table2.difference_draws(
         by_round["Graph Fusion"], by_round["ROAR"], scale.bootstrap_draws, scale.inference.seed))
 

@@ -2,7 +2,7 @@
 
 A folder (a recipe's `--out`, or its published copy under `experiments/results/`) holds beside
 each table what its figures are computed from: every run's scores (`NAME_runs.csv`), the bootstrap
-draws (`NAME_bootstrap.npz`), Table II's timed steps (`table2_timings.csv`) and the scale
+draws (`NAME_bootstrap.csv`), Table II's timed steps (`table2_timings.csv`) and the scale
 (`scale.json`). `check_folder` rebuilds each table with the recipes' own functions from those
 files and compares it, cell by cell, with the published CSV; it does the same for the claims,
 the resolution and the sizing tables. Fig. 4 (one example's predictions) and the learning curves
@@ -97,7 +97,7 @@ def _table2(folder: Path, scale: Scale) -> Table:
                                                     scale.inference.seed)
         draws = table2.timing_draws(times, scale.bootstrap_draws, scale.inference.seed)
         if not np.array_equal(draws, saved[f"{row['Model']}|{table2.TIME_COLUMN}"]):
-            raise ValueError(f"table2_bootstrap.npz: {row['Model']}'s draws are not those of "
+            raise ValueError(f"table2_bootstrap.csv: {row['Model']}'s draws are not those of "
                              f"{table2.TIMINGS_FILE}")
         table.add(*{**row, table2.TIME_COLUMN: median,
                     "Inference time 95% CI": format_interval(low, high)}.values())

@@ -5,7 +5,7 @@ A clip's score is the highest failure probability over the horizon at its last f
 (model, k) cell is the mean over seeds of the runs' mean clip score, with a 95 % bootstrap interval
 over the clips' test episodes and the seeds (`roar_lab.eval.bootstrap.bootstrap_rates`, the same
 draws for both models, so that the claims compare them paired). The table follows from
-`fig5_runs.csv` (every run's cells) and `fig5_bootstrap.npz` (the draws, "MODEL|mean score k=K")
+`fig5_runs.csv` (every run's cells) and `fig5_bootstrap.csv` (the draws, "MODEL|mean score k=K")
 alone (`table_from_runs`).
 """
 
@@ -104,7 +104,7 @@ def table_from_runs(run_rows: list[list], draws: dict[str, np.ndarray]) -> Table
                        "last frame; means over the clips and then over seeds, each run at 0.5 and "
                        "at its own validation-tuned threshold; 95% CI: bootstrap over the clips' "
                        "test episodes and the seeds. Every run: fig5_runs.csv; the draws: "
-                       "fig5_bootstrap.npz.")
+                       "fig5_bootstrap.csv.")
     return table
 
 

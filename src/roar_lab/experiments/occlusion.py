@@ -12,7 +12,7 @@ episodes and seeds):
   end before a failure with an obstacle close ahead (simulator truth; `obstacle_within_m`) with
   their last k frames synthetically occluded: the occlusion hides the obstacle.
 k = 0 is the same clips unoccluded: the model's rate without occlusion. The bootstrap draws go to
-`occlusion_bootstrap.npz` for the paired claims.
+`occlusion_bootstrap.csv` for the paired claims.
 """
 
 from __future__ import annotations
@@ -173,7 +173,7 @@ def table_note(settings: SyntheticSettings, clear_clips: int, hazard_clips: int)
             f"with (miss) a failure in the horizon. k: the last k frames of {clear_clips} clear "
             f"clips (FA) and of {hazard_clips} clips ending before a failure {obstacle} (miss) "
             f"occluded on both sensors ({settings.mode} images, LiDAR under 0.3 m); k=0 = "
-            f"unoccluded. Every run: occlusion_runs.csv; the draws: occlusion_bootstrap.npz.")
+            f"unoccluded. Every run: occlusion_runs.csv; the draws: occlusion_bootstrap.csv.")
 
 
 def robustness_figure(results: dict, ks: list[int]):

@@ -20,7 +20,6 @@ import numpy as np  # noqa: E402
 from roar_lab.atomic import atomic_output, write_text_atomic  # noqa: E402
 
 COMMENT = "# "  # a CSV line starting with it is provenance, not data
-PROVENANCE_KEY = "provenance"  # the draws file's entry that holds its provenance lines
 
 
 @dataclass
@@ -92,25 +91,49 @@ def read_csv_provenance(path: Path) -> list[str]:
 
 
 def draws_file(root: Path, name: str) -> Path:
-    """`ROOT/NAME_bootstrap.npz`: a table's bootstrap draws, by "row|column"."""
-    return root / f"{name}_bootstrap.npz"
+    """`ROOT/NAME_bootstrap.csv`: a table's bootstrap draws, one column per "row|column" key."""
+    return root / f"{name}_bootstrap.csv"
 
 
 def save_draws(root: Path, name: str, draws: dict[str, np.ndarray],
                provenance: list[str] = ()) -> Path:
+    """The draws as CSV text after the ``provenance`` lines: one column per key, one line per
+    draw (a shorter entry, such as a `sizes` pair, leaves its later cells empty); floats written
+    to round-trip exactly."""
+    columns = {key: [_draw_text(value) for value in np.asarray(values).ravel()]
+               for key, values in draws.items()}
+    length = max((len(cells) for cells in columns.values()), default=0)
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(columns)
+    writer.writerows([cells[index] if index < len(cells) else "" for cells in columns.values()]
+                     for index in range(length))
     path = draws_file(root, name)
-    with atomic_output(path) as file:
-        np.savez(file, **draws, **{PROVENANCE_KEY: np.array(list(provenance), dtype=str)})
+    write_text_atomic(path, "".join(f"{COMMENT}{line}\n" for line in provenance)
+                      + buffer.getvalue())
     return path
 
 
 def read_draws(root: Path, name: str) -> dict[str, np.ndarray]:
-    """A table's bootstrap draws; empty when the table saved none."""
+    """A table's bootstrap draws (integer entries as int64, the rest float64); empty when the
+    table saved none."""
     path = draws_file(root, name)
     if not path.exists():
         return {}
-    with np.load(path) as stored:
-        return {key: stored[key] for key in stored.files if key != PROVENANCE_KEY}
+    with open(path, newline="") as handle:
+        keys, *rows = csv.reader(line for line in handle if not line.startswith(COMMENT))
+    return {key: _draw_array([row[index] for row in rows if row[index] != ""])
+            for index, key in enumerate(keys)}
+
+
+def _draw_text(value) -> str:
+    return str(int(value)) if isinstance(value, (int, np.integer)) else repr(float(value))
+
+
+def _draw_array(cells: list[str]) -> np.ndarray:
+    if all(cell.lstrip("-").isdigit() for cell in cells):
+        return np.array([int(cell) for cell in cells], dtype=np.int64)
+    return np.array([float(cell) for cell in cells], dtype=np.float64)
 
 
 def save_figure(figure, path: Path, provenance: list[str] = ()) -> Path:

@@ -7,7 +7,7 @@ validation PR-AUC), the spread over seeds and the longest false alarm of the wor
 (consecutive test frames flagged at the run's validation-tuned threshold with no failure in their
 horizon: a recurrent state that latches shows here). The table follows from two files the recipes
 save beside it (`table_from_runs`, which `experiments/publish_results.py --check` runs again):
-every run's scores (`NAME_runs.csv`) and every row's bootstrap draws (`NAME_bootstrap.npz`), so
+every run's scores (`NAME_runs.csv`) and every row's bootstrap draws (`NAME_bootstrap.csv`), so
 that the claims compare rows draw by draw, paired by episode and seed;
 for the PR-AUC also the same draws with the seeds and with the episodes held fixed (keys ending
 `|test episodes` and `|seeds`) and the row's numbers of test episodes and seeds (`ROW|sizes`),
@@ -82,7 +82,7 @@ def _statistics(score: str, records: list[RunRecord]) -> list[Statistic]:
 @dataclass(frozen=True)
 class SeedTable:
     """A seed table, the per-run table it summarises (`NAME_runs.csv`) and its bootstrap draws
-    (`NAME_bootstrap.npz`, by "row|column"): the table follows from the other two alone."""
+    (`NAME_bootstrap.csv`, by "row|column"): the table follows from the other two alone."""
 
     table: Table
     runs: Table
@@ -140,7 +140,7 @@ def table_from_runs(title: str, label_columns: list[str], run_rows: list[list],
             f"test scores. Longest false alarm: the most consecutive test frames of one episode "
             f"flagged at the run's validation-tuned threshold with no failure in their horizon, "
             f"in the worst seed. Every run's scores: NAME_runs.csv; the draws: "
-            f"NAME_bootstrap.npz.")
+            f"NAME_bootstrap.csv.")
     return table
 
 

@@ -2,7 +2,7 @@
 
 Reads the CSV tables the other recipes wrote (only the ones present) and states, claim by claim,
 what the paper reports and whether it holds here, with the numbers it rests on. Where a table
-saved bootstrap draws (`NAME_bootstrap.npz`: Tables I-III, Fig. 5, the occlusion table), two rows are
+saved bootstrap draws (`NAME_bootstrap.csv`: Tables I-III, Fig. 5, the occlusion table), two rows are
 compared draw by draw, paired by test episode and seed: a claim `holds` or `does not hold` when
 the 95 % interval of the difference excludes 0, and is `not resolved` when it contains 0: the
 timings of Table II are paired by round, Fig. 5's scores by the clips' episodes and seeds. A

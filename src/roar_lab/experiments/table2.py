@@ -18,7 +18,7 @@ Statistics (recomputable from `table2_timings.csv` alone, one row per model, rou
   the steps of one round share the machine's state, so they are not independent.
 - Two models are compared paired by round (``difference_draws``: the same drawn rounds for both,
   whose steps ran at nearly the same time); "A is slower than B" is resolved when the interval
-  of the difference excludes 0. The draws are also saved as `table2_bootstrap.npz`.
+  of the difference excludes 0. The draws are also saved as `table2_bootstrap.csv`.
 
     by_round = times_by_round(read_timings(root / TIMINGS_FILE))
     median, (low, high) = timing_summary(by_round["ROAR"], draws, seed)
